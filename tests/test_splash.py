@@ -6,7 +6,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.integrate import quad
 from scipy.stats import norm
@@ -361,7 +361,7 @@ def test_sampler_closed_form_is_splash_number_with_the_samplers_parameters():
     a = np.array([0.15, A12, 0.6, 1.2])
     v = np.array([0.05, 0.4, 1.5, 4.0])
     e_r, m_r = S.rebound_means(a)
-    got = S.sampler_splash_number(v, TITAN.d_mean, a, TITAN)
+    got = S.sampler_splash_number(v, TITAN.d_mean, a, TITAN, correlated=False)
     for k in range(a.size):
         p = replace(PAR, eps_r=float(e_r[k]), mu_r=float(m_r[k]), r_e=0.0, r_m=0.0,
                     cos_alpha_s=S.truncated_exponential_mean_cos(math.radians(60)))
@@ -454,15 +454,16 @@ def test_sampler_distributions():
 
 
 def test_last_grain_and_budget_rules():
+    # the documented magnitudes were measured with independent size and speed (correlated=False)
     rng = np.random.default_rng(8)
     v = np.full(N_IMPACTS, 0.8)
-    strict = S.sample_splash(v, TITAN.d_mean, A12, TITAN, rng, last_grain="strict", budget="both")
+    strict = S.sample_splash(v, TITAN.d_mean, A12, TITAN, rng, last_grain="strict", budget="both", correlated=False)
     assert np.all(strict.energy_spent <= strict.energy_budget * (1 + 1e-12))
     assert np.all(strict.momentum_spent <= strict.momentum_budget * (1 + 1e-12))
-    cf = float(S.sampler_splash_number(0.8, TITAN.d_mean, A12, TITAN).N_s)
-    expected = S.sample_splash(v, TITAN.d_mean, A12, TITAN, rng)
-    both = S.sample_splash(v, TITAN.d_mean, A12, TITAN, rng, budget="both")
-    strict_expected = S.sample_splash(v, TITAN.d_mean, A12, TITAN, rng, last_grain="strict")
+    cf = float(S.sampler_splash_number(0.8, TITAN.d_mean, A12, TITAN, correlated=False).N_s)
+    expected = S.sample_splash(v, TITAN.d_mean, A12, TITAN, rng, correlated=False)
+    both = S.sample_splash(v, TITAN.d_mean, A12, TITAN, rng, budget="both", correlated=False)
+    strict_expected = S.sample_splash(v, TITAN.d_mean, A12, TITAN, rng, last_grain="strict", correlated=False)
     # documented directions: 'both' counts fewer (E[min] < min E), 'strict' more (size-biased last grain)
     assert both.n_ejecta.mean() < 0.9 * cf < expected.n_ejecta.mean() < 1.1 * cf < strict_expected.n_ejecta.mean()
 
@@ -486,3 +487,263 @@ def test_sampler_value_errors():
         S.sample_splash(-np.ones(3), TITAN.d_mean, A12, TITAN, rng)
     with pytest.raises(ValueError, match="alpha_i"):
         S.sample_splash(np.ones(3), TITAN.d_mean, 2.0, TITAN, rng)
+
+
+# ------------------------------------------------------------- size-speed copula (physics.md 2.3, 10.4)
+
+C_BED = TITAN.sigma_d_rel  # sigma_d/<d> = 0.261 (the Earth preset has the same spread)
+
+
+def _tilted_moments_mc(c, rho, n, seed):
+    """Independent Monte Carlo of <m v>/(<m><v>) and <m v^2>/(<m><v>^2) for the Gaussian copula (numpy/scipy)."""
+    s = math.sqrt(math.log1p(c * c))
+    rng = np.random.default_rng(seed)
+    z1 = rng.standard_normal(n)
+    z2 = rho * z1 + math.sqrt(1 - rho * rho) * rng.standard_normal(n)
+    m = np.exp(3 * s * z1 - 4.5 * s * s)  # m/<m> of the lognormal bed
+    v = -norm.logsf(z2)  # Exp(1) quantile of Phi(z2)
+    return (m * v).mean(), (m * v * v).mean()
+
+
+def test_copula_correlations_limits_and_monotonicity():
+    assert S.copula_correlations(C_BED, 0.0) == (0.0, 0.0)
+    assert S.copula_correlations(0.0, -0.7) == (0.0, 0.0)  # monodisperse: no mass variation
+    # rho = -1 is the countermonotone coupling: the admissible bounds of the closed form
+    lo_e, lo_m = S.correlation_lower_bounds(C_BED)
+    r_e, r_m = S.copula_correlations(C_BED, -1.0)
+    assert r_e == pytest.approx(lo_e, rel=1e-8) and r_m == pytest.approx(lo_m, rel=1e-8)
+    rho = np.linspace(-1, 1, 9)
+    r = np.array([S.copula_correlations(C_BED, float(x)) for x in rho])
+    assert np.all(np.diff(r, axis=0) > 0)
+    with pytest.raises(ValueError, match="rho"):
+        S.copula_correlations(C_BED, 1.5)
+    with pytest.raises(ValueError, match="c "):
+        S.copula_correlations(-0.1, 0.0)
+
+
+@pytest.mark.parametrize("rho", [-0.6051820618667031, 0.5])
+def test_copula_correlations_against_monte_carlo(rho):
+    _, G2 = S.size_factors(C_BED)
+    mv, mv2 = _tilted_moments_mc(C_BED, rho, 4_000_000, 17)
+    r_e, r_m = S.copula_correlations(C_BED, rho)
+    # <m v> = <m><v>(1 + r_m G2), <m v^2> = 2 <m><v>^2 (1 + sqrt(5) r_e G2) (physics.md 2.3)
+    assert (mv - 1) / G2 == pytest.approx(r_m, abs=0.005)
+    assert (mv2 / 2 - 1) / (math.sqrt(5) * G2) == pytest.approx(r_e, abs=0.005)
+
+
+def test_copula_rho_matches_table_s1_and_clips():
+    rho = S.copula_rho(C_BED, PAR.r_m)
+    r_e, r_m = S.copula_correlations(C_BED, rho)
+    assert r_m == pytest.approx(PAR.r_m, abs=1e-10)
+    # the one-parameter copula cannot also give Table S1's r_e: it implies a weaker one
+    assert PAR.r_e < r_e < 0
+    rho_e = S.copula_rho(C_BED, PAR.r_e, target="r_e")
+    r_e2, r_m2 = S.copula_correlations(C_BED, rho_e)
+    assert r_e2 == pytest.approx(PAR.r_e, abs=1e-10) and r_m2 < PAR.r_m and rho_e < rho
+    assert S.copula_rho(0.0, -0.4) == 0.0 and S.copula_rho(C_BED, 0.0) == 0.0
+    with pytest.warns(S.CorrelationClipWarning, match="clipped"):
+        assert S.copula_rho(C_BED, -0.7) == -1.0
+    with pytest.raises(ValueError, match="target"):
+        S.copula_rho(C_BED, -0.4, target="r_x")
+
+
+@given(c=st.floats(0.02, 0.6), u=st.floats(0.02, 0.98))
+@settings(max_examples=20, deadline=None)
+def test_property_copula_rho_inverts_copula_correlations(c, u):
+    lo = S.copula_correlations(c, -1.0)[1]
+    hi = S.copula_correlations(c, 1.0)[1]
+    r = lo + u * (hi - lo)
+    assert S.copula_correlations(c, S.copula_rho(c, r))[1] == pytest.approx(r, abs=1e-9)
+
+
+def test_exponential_score_is_the_exponential_quantile():
+    z = np.concatenate([np.linspace(-30, 60, 901), [34.999, 35.0, 35.001]])
+    got = np.array([S._exp_score(float(x)) for x in z])
+    np.testing.assert_allclose(got, -norm.logsf(z), rtol=1e-11)
+
+
+def test_sampler_ejecta_have_the_copula_marginals_and_correlations():
+    rng = np.random.default_rng(21)
+    v = 3.0
+    _, G2 = S.size_factors(C_BED)
+    m_mean = S.mean_grain_mass(TITAN)
+    vs = float(S.mean_splash_speed(v, TITAN.d_mean, TITAN))
+    for correlated in (True, False):
+        smp = S.sample_splash(np.full(40_000, v), TITAN.d_mean, A12, TITAN, rng, correlated=correlated)
+        assert smp.d_s.size > 150_000
+        # exact marginals: lognormal d (<d>, sigma_d) and exponential v (<v_s>)
+        assert smp.d_s.mean() == pytest.approx(TITAN.d_mean, rel=0.005)
+        assert smp.d_s.std() == pytest.approx(TITAN.d_std, rel=0.02)
+        assert smp.v_s.mean() == pytest.approx(vs, rel=0.01)
+        assert smp.v_s.std() == pytest.approx(vs, rel=0.02)
+        m = S.grain_mass(smp.d_s, TITAN.rho_p) / m_mean
+        u = smp.v_s / vs
+        r_m = ((m * u).mean() - 1) / G2
+        r_e = ((m * u * u).mean() / 2 - 1) / (math.sqrt(5) * G2)
+        want_e, want_m = S.copula_correlations(C_BED, S.copula_rho(C_BED, PAR.r_m)) if correlated else (0, 0)
+        assert r_m == pytest.approx(want_m, abs=0.02)
+        assert r_e == pytest.approx(want_e, abs=0.03)
+
+
+def test_truncated_exponential_scale():
+    for mean in (math.radians(40), math.radians(60), 0.3, 2.0):
+        th = S.truncated_exponential_scale(S.truncated_exponential_mean_cos(mean))
+        assert th == pytest.approx(mean, rel=1e-9)
+    assert S.truncated_exponential_scale(2 / math.pi) == math.inf  # uniform law
+    # a mean cosine below 2/pi needs a density increasing towards the vertical (negative scale)
+    th = S.truncated_exponential_scale(0.3)
+    assert th < 0
+    num = quad(lambda x: math.cos(x) * math.exp(-x / th), 0, math.pi / 2)[0]
+    den = quad(lambda x: math.exp(-x / th), 0, math.pi / 2)[0]
+    assert num / den == pytest.approx(0.3, rel=1e-9)
+    for bad in (1.0, 0.0, "0.8"):
+        with pytest.raises(ValueError, match="mean_cos"):
+            S.truncated_exponential_scale(bad)
+
+
+OPTIONS = [
+    dict(),
+    dict(correlated=False),
+    dict(match_correlation="r_e"),
+    dict(table_s1_means=True),
+    dict(table_s1_means=True, match_correlation="r_e"),
+]
+
+
+@pytest.mark.parametrize("opts", OPTIONS, ids=lambda o: ",".join(f"{k}={v}" for k, v in o.items()) or "default")
+def test_sampler_closed_form_is_splash_number_with_sampler_parameters(opts):
+    v = np.array([0.01, 0.05, 0.4, 1.5, 4.0])
+    for env in (TITAN, EARTH, _mono(TITAN)):
+        for a in (0.05, A12, 0.6, 1.2):
+            p = S.sampler_parameters(a, env, **opts)
+            assert (p.eps_f, p.mu_f, p.cos_beta_s) == (PAR.eps_f, PAR.mu_f, PAR.cos_beta_s)
+            got = S.sampler_splash_number(v, env.d_mean, a, env, **opts)
+            ref = S.splash_number(v, env.d_mean, a, env, p)
+            np.testing.assert_allclose(got.N_E, ref.N_E, rtol=1e-12)
+            np.testing.assert_allclose(got.N_M, ref.N_M, rtol=1e-12)
+    p = S.sampler_parameters(A12, TITAN, **opts)
+    e_r, m_r = S.rebound_means(A12)
+    if opts.get("table_s1_means"):
+        assert p.mu_r == pytest.approx(PAR.mu_r, abs=2e-4)
+        assert p.cos_alpha_s == pytest.approx(PAR.cos_alpha_s, abs=1e-12)
+    else:
+        assert (p.eps_r, p.mu_r) == (pytest.approx(e_r, rel=1e-12), pytest.approx(m_r, rel=1e-12))
+        assert p.cos_alpha_s == pytest.approx(S.truncated_exponential_mean_cos(math.radians(60)), rel=1e-12)
+    assert p.eps_r == pytest.approx(PAR.eps_r, abs=1e-12)  # no cap binds at 12 deg
+    target = "r_e" if opts.get("match_correlation") == "r_e" else "r_m"
+    if opts.get("correlated", True):
+        assert getattr(p, target) == pytest.approx(getattr(PAR, target), abs=1e-10)
+    else:
+        assert (p.r_e, p.r_m) == (0.0, 0.0)
+    mono = S.sampler_parameters(A12, _mono(TITAN), **opts)
+    assert (mono.r_e, mono.r_m) == (0.0, 0.0)  # a monodisperse bed has no mass variation to correlate
+
+
+N_BIG = 50_000
+#: impact speeds covering the energy-limited (Titan below ~0.025 m/s) and momentum-limited regimes
+SPEEDS = [(TITAN, [0.012, 0.02, 0.05, 0.2, 0.8, 3.0]), (EARTH, [0.3, 1.0, 4.0])]
+
+
+@pytest.mark.parametrize("opts", [dict(), dict(table_s1_means=True, match_correlation="r_e")], ids=["default", "table"])
+def test_sampler_mean_is_splash_number_with_realised_parameters(opts):
+    """physics.md 10.4: the sampler's mean ejecta number is splash_number evaluated with the parameters the
+    sampler realises (sampler_parameters: its <cos alpha_s>, mean rebound eps_r and mu_r, and the copula's
+    r_m and implied r_e), within TOL, on Titan and Earth, where energy and where momentum binds."""
+    rng = np.random.default_rng(2024)
+    limited = set()
+    for env, speeds in SPEEDS:
+        p = S.sampler_parameters(A12, env, **opts)
+        for v in speeds:
+            smp = S.sample_splash(np.full(N_BIG, v), env.d_mean, A12, env, rng, **opts)
+            ref = S.splash_number(v, env.d_mean, A12, env, p)
+            assert smp.n_ejecta.mean() == pytest.approx(float(ref.N_s), rel=TOL), (env, v)
+            limited.add(bool(ref.energy_limited))
+    assert limited == {True, False}
+
+
+def test_default_sampler_versus_plain_table_s1():
+    """How far the default sampler is from splash_number with plain Table S1 parameters, and why
+    (documented in sample_splash): where energy binds the copula's implied r_e is weaker than -0.30;
+    where momentum binds the rebound keeps less momentum (mean mu_r 0.45 at 12 deg, not 0.50) and
+    <cos alpha_s> of the truncated 60 deg law is 0.757, not 0.80; eps_r (0.30) and r_m are exact."""
+    rng = np.random.default_rng(99)
+    _, G2 = S.size_factors(C_BED)
+    r_e, r_m = S.copula_correlations(C_BED, S.copula_rho(C_BED, PAR.r_m))
+    e_r, m_r = S.rebound_means(A12)
+    assert e_r == pytest.approx(PAR.eps_r, abs=1e-12) and r_m == pytest.approx(PAR.r_m, abs=1e-10)
+    cos_s = S.truncated_exponential_mean_cos(math.radians(60))
+    energy_factor = (1 + math.sqrt(5) * PAR.r_e * G2) / (1 + math.sqrt(5) * r_e * G2)
+    assert energy_factor < 0.9  # energy-limited sampler well below plain Table S1
+    ratios = []
+    for env, speeds in SPEEDS:
+        for v in speeds:
+            plain = S.splash_number(v, env.d_mean, A12, env)
+            smp = S.sample_splash(np.full(N_BIG, v), env.d_mean, A12, env, rng)
+            ratio = smp.n_ejecta.mean() / float(plain.N_s)
+            if plain.energy_limited:
+                assert ratio == pytest.approx(energy_factor, rel=TOL), v
+            else:
+                pr = float(plain.P_r)
+                explained = (1 - pr * m_r - PAR.mu_f) / (1 - pr * PAR.mu_r - PAR.mu_f) * PAR.cos_alpha_s / cos_s
+                assert ratio == pytest.approx(explained, rel=TOL), v
+                ratios.append((env is TITAN, v, ratio))
+    # momentum-limited: above plain Table S1, more so at high speed (P_r -> 0.96)
+    titan = [r for t, _, r in ratios if t]
+    assert 1.0 < titan[0] < titan[-1] and titan[-1] > 1.3
+
+
+def test_table_s1_means_realise_the_table_s1_means():
+    rng = np.random.default_rng(5)
+    for deg in (12, 45, 70):
+        a = math.radians(deg)
+        smp = S.sample_splash(np.full(N_IMPACTS, 2.0), TITAN.d_mean, a, TITAN, rng, table_s1_means=True)
+        r = smp.rebound
+        assert smp.mu_r[r].mean() == pytest.approx(PAR.mu_r, abs=1e-3 + 4 * smp.mu_r[r].std() / math.sqrt(r.sum()))
+        assert np.all((smp.alpha_r[r] > 0) & (smp.alpha_r[r] <= math.pi / 2))
+        assert np.cos(smp.alpha_s).mean() == pytest.approx(PAR.cos_alpha_s, abs=0.003)
+        assert np.cos(smp.beta_s).mean() == pytest.approx(PAR.cos_beta_s, abs=0.002)
+    # with every Table S1 mean realised, the sampler's mean is plain splash_number: with the copula matching
+    # r_m where momentum binds and matching r_e where energy binds (one copula cannot match both)
+    for env, speeds in SPEEDS:
+        for v in speeds:
+            plain = S.splash_number(v, env.d_mean, A12, env)
+            target = "r_e" if plain.energy_limited else "r_m"
+            smp = S.sample_splash(np.full(N_BIG, v), env.d_mean, A12, env, rng, table_s1_means=True,
+                                  match_correlation=target)
+            assert smp.n_ejecta.mean() == pytest.approx(float(plain.N_s), rel=TOL), (env, v)
+
+
+def test_copula_option_errors():
+    args = (np.ones(3), TITAN.d_mean, A12, TITAN, np.random.default_rng(0))
+    with pytest.raises(ValueError, match="correlated"):
+        S.sample_splash(*args, correlated="yes")
+    with pytest.raises(ValueError, match="match_correlation"):
+        S.sample_splash(*args, match_correlation="r_v")
+    with pytest.raises(ValueError, match="table_s1_means"):
+        S.sampler_splash_number(1.0, TITAN.d_mean, A12, TITAN, table_s1_means=1)
+    with pytest.raises(ValueError, match="cos_alpha_s cannot be realised"):
+        S.sample_splash(*args, replace(PAR, cos_alpha_s=1.0), table_s1_means=True)
+    with pytest.raises(ValueError, match="scalar"):
+        S.sampler_parameters(np.array([0.1, 0.2]), TITAN)
+    with pytest.raises(ValueError, match="alpha_i"):
+        S.sampler_parameters(0.0, TITAN)
+    with pytest.raises(ValueError, match="env"):
+        S.sampler_parameters(A12, "titan")
+    wide = replace(TITAN, d_std=0.6 * TITAN.d_mean)  # r_m = -0.4 not realisable: clipped, with a warning
+    with pytest.warns(S.CorrelationClipWarning):
+        smp = S.sample_splash(np.full(200, 1.0), wide.d_mean, A12, wide, np.random.default_rng(1))
+    assert smp.n_ejecta.sum() > 0
+
+
+def test_copula_sampler_with_strict_and_both_rules_and_cohesive_sink():
+    rng = np.random.default_rng(31)
+    v = rng.uniform(0.01, 3.0, 20_000)
+    E_c = 5 * S.strict_cohesive_sink(TITAN)
+    strict = S.sample_splash(v, TITAN.d_mean, A12, TITAN, rng, last_grain="strict", budget="both", E_c=E_c)
+    assert np.all(strict.energy_spent <= strict.energy_budget * (1 + 1e-12))
+    assert np.all(strict.momentum_spent <= strict.momentum_budget * (1 + 1e-12))
+    both = S.sample_splash(v, TITAN.d_mean, A12, TITAN, rng, budget="both", E_c=E_c)
+    cf = S.sampler_splash_number(v, TITAN.d_mean, A12, TITAN, E_c=E_c)
+    assert 0 < both.n_ejecta.mean() < cf.N_s.mean()  # E[min] < min E
+    expected = S.sample_splash(v, TITAN.d_mean, A12, TITAN, rng, E_c=E_c)
+    assert expected.n_ejecta.mean() == pytest.approx(cf.N_s.mean(), rel=TOL)
