@@ -1,0 +1,215 @@
+"""``titanflux flux``: eta_q and the vector saltation mass flux on GCM netCDF files."""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+from titanflux.environment import Earth, Thresholds, Titan
+
+_PRESETS = {"titan": Titan, "earth": Earth}
+
+_DESCRIPTION = """\
+Compute the saltation intermittency factor eta_q (supplement S17-S22) and the vector mass flux (eq. 6) of
+Comola et al. (2022) on GCM output: friction velocity, Obukhov length (or its inverse, or the FMS buoyancy
+scale), boundary-layer depth and near-surface wind (or surface stress) components. The files are read lazily
+and processed chunk by chunk (peak memory does not grow with the file size), on this machine or on a
+dask.distributed cluster, and the result is written as compressed CF netCDF under a temporary name, renamed
+when complete (docs/conventions.md, "Flux file")."""
+
+_EPILOG = """\
+examples:
+  titanflux flux tam_like.nc -o flux.nc                   FMS/TAM names (u_star, b_star, z_pbl, u_ref, v_ref)
+  titanflux flux wrfout_d01_* -o flux.nc --model wrf      WRF/TitanWRF names (UST, RMOL, PBLH, U10, V10)
+  titanflux flux run/*.nc -o flux.nc --map u_star=ustar --map L=obukhov --map z_i=zpbl \\
+        --map u_wind=u10 --map v_wind=v10                 a user mapping (canonical=file name)
+  titanflux flux in.nc -o flux.nc --thresholds my_table.nc --grain-size grains.nc:d
+                                                          thresholds varying with a grain-size field [m]
+  titanflux flux in.nc -o flux.nc --u-star-it 0.03 --u-star-ft 0.12 --C 2.5
+  titanflux flux in.nc -o flux.nc --scheduler local:2     on a 2-worker dask LocalCluster
+  titanflux flux in.nc -o flux.nc --scheduler tcp://host:8786
+
+Canonical variables: u_star [m/s], inv_L [1/m] (or L [m], or b_star [m/s2] with 1/L = -kappa b*/u*^2),
+z_i [m], u_wind/v_wind [m/s] or tau_x/tau_y [Pa]. Units are read from the files' units attributes and
+converted (e.g. km -> m, cm/s -> m/s); --units NAME=UNITS overrides an attribute. Points with invalid input
+(NaN or negative u*, L = 0, z_i <= 0, NaN wind, ...) are NaN in the output, their reason is in
+invalid_flag, and a warning reports their counts. The flux vector points where the sand goes (degrees
+clockwise from north, convention "to")."""
+
+
+def register(subparsers) -> None:
+    """Add the ``flux`` sub-command."""
+    p = subparsers.add_parser(
+        "flux",
+        help="eta_q and the vector saltation mass flux on GCM netCDF files",
+        description=_DESCRIPTION,
+        epilog=_EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("inputs", nargs="+", metavar="INPUT", help="GCM netCDF file(s), in any order (sorted by time)")
+    p.add_argument("-o", "--output", required=True, metavar="OUTPUT", help="flux netCDF file to write")
+    p.add_argument(
+        "--model", default="auto", choices=["auto", "fms", "tam", "wrf", "titanwrf", "canonical"],
+        help="variable names of the input (default: guessed from the names)",
+    )
+    p.add_argument(
+        "--map", action="append", default=[], metavar="CANONICAL=NAME",
+        help="file variable for a canonical one (u_star, inv_L, L, b_star, z_i, u_wind, v_wind, tau_x, tau_y); "
+        "repeatable",
+    )
+    p.add_argument(
+        "--units", action="append", default=[], metavar="CANONICAL=UNITS",
+        help="units of a canonical variable, overriding the file's attribute; repeatable",
+    )
+    p.add_argument("--planet", choices=sorted(_PRESETS), default="titan", help="environment preset (default titan)")
+    p.add_argument(
+        "--thresholds", metavar="TABLE",
+        help="threshold table: shipped name (see 'titanflux thresholds --list') or .csv/.nc file "
+        "(default titan_paper on Titan)",
+    )
+    p.add_argument("--u-star-it", type=float, metavar="M_PER_S", help="explicit impact threshold [m/s]")
+    p.add_argument("--u-star-ft", type=float, metavar="M_PER_S", help="explicit fluid threshold [m/s]")
+    p.add_argument("--C", dest="flux_C", type=float, help="flux coefficient C of eq. 6 (default: from the table)")
+    p.add_argument(
+        "--grain-size", metavar="METRES|FILE:VAR",
+        help="grain diameter [m] at which the table is read, or a (lat, lon) field FILE:VAR (default: preset)",
+    )
+    p.add_argument(
+        "--cohesion", metavar="N_PER_M|FILE:VAR",
+        help="splash cohesion beta [N/m] (tables with a beta axis), a number or a (lat, lon) field FILE:VAR",
+    )
+    p.add_argument(
+        "--stability", choices=["monin_obukhov", "neutral"], default="monin_obukhov",
+        help="'neutral' ignores 1/L and z_i (default monin_obukhov)",
+    )
+    p.add_argument(
+        "--direction", choices=["auto", "wind", "stress"], default="auto",
+        help="components that give the flux direction (default: wind if present, else stress)",
+    )
+    p.add_argument("--chunks", metavar="N|time=N", help="time steps per chunk (default ~2 million points per chunk)")
+    p.add_argument(
+        "--scheduler", metavar="ADDRESS",
+        help="dask scheduler: a distributed address (tcp://...), 'local[:N]' for a LocalCluster of N worker "
+        "processes, or 'threads'/'synchronous' (default: threads on this machine)",
+    )
+    p.add_argument(
+        "--compression", choices=["zstd", "zlib", "none"], default="zstd",
+        help="HDF5 filter (default zstd: ~5x faster than zlib; zlib for tools without netCDF-C >= 4.9 plugins)",
+    )
+    p.add_argument("--complevel", type=int, default=1, help="compression level (default 1)")
+    p.add_argument("--start-ls", type=float, default=0.0, help="solar longitude at time 0 [deg] (default 0)")
+    p.add_argument("--no-u-star", action="store_true", help="do not copy u_star into the output")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar and no summary")
+    p.set_defaults(func=run)
+
+
+def _pairs(items: list[str], option: str) -> dict[str, str]:
+    out = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip() or not value.strip():
+            raise ValueError(f"{option} expects CANONICAL=VALUE, got {item!r}")
+        out[key.strip()] = value.strip()
+    return out
+
+
+def _number_or_field(text: str | None, name: str, units: str):
+    """A float, or FILE:VAR read as a (lat, lon) DataArray converted to ``units``."""
+    if text is None:
+        return None
+    try:
+        return float(text)
+    except ValueError:
+        pass
+    import xarray as xr  # noqa: PLC0415
+
+    from titanflux.units import conversion_factor  # noqa: PLC0415
+
+    path, sep, var = text.rpartition(":")
+    if not sep or not path or not var:
+        raise ValueError(f"--{name} expects a number or FILE:VAR, got {text!r}")
+    if not Path(path).is_file():
+        raise FileNotFoundError(f"--{name}: file {path!r} does not exist")
+    with xr.open_dataset(path) as src:
+        if var not in src:
+            raise ValueError(f"--{name}: variable {var!r} not in {path!r} (has {sorted(src.data_vars)})")
+        da = src[var].load()
+    file_units = da.attrs.get("units")
+    if not file_units:
+        raise ValueError(f"--{name}: {var!r} in {path!r} has no units attribute (expected {units!r})")
+    factor = conversion_factor(str(file_units), units, name=f"--{name} {var!r}")
+    return da * factor if factor != 1.0 else da
+
+
+def _chunks(text: str | None):
+    if text is None:
+        return None
+    key, sep, value = text.partition("=")
+    if sep:
+        if key.strip() != "time":
+            raise ValueError(f"--chunks: only the time dimension is chunked, got {text!r}")
+        text = value
+    try:
+        n = int(text)
+    except ValueError:
+        raise ValueError(f"--chunks expects N or time=N, got {text!r}") from None
+    if n < 1:
+        raise ValueError(f"--chunks must be >= 1, got {n}")
+    return {"time": n}
+
+
+def run(args) -> int:
+    """Run ``titanflux flux`` with parsed arguments."""
+    from titanflux.fields import compute_flux, open_gcm, write_flux  # noqa: PLC0415
+
+    env = _PRESETS[args.planet]()
+    mapping = _pairs(args.map, "--map")
+    units = _pairs(args.units, "--units")
+    out = Path(args.output)
+    if (args.u_star_it is None) != (args.u_star_ft is None):
+        raise ValueError("--u-star-it and --u-star-ft go together")
+    if args.u_star_it is not None:
+        if args.thresholds:
+            raise ValueError("give either --thresholds or --u-star-it/--u-star-ft, not both")
+        if args.flux_C is None:
+            raise ValueError("explicit thresholds need --C (the flux coefficient of eq. 6)")
+        thresholds = Thresholds(args.u_star_it, args.u_star_ft, args.flux_C, source="command line", provisional=False)
+    else:
+        thresholds = args.thresholds
+        if thresholds is None and env.name != "titan":
+            raise ValueError(f"--planet {args.planet}: give --thresholds TABLE or --u-star-it/--u-star-ft/--C")
+    require = ["u_star", "direction"] + (["inv_L", "z_i"] if args.stability == "monin_obukhov" else [])
+    t0 = time.perf_counter()
+    ds = open_gcm(
+        args.inputs, model=args.model, mapping=mapping, units=units, chunks=_chunks(args.chunks),
+        kappa=env.kappa, start_ls=args.start_ls, require=require,
+    )
+    flux = compute_flux(
+        ds,
+        thresholds=thresholds,
+        env=env,
+        grain_size=_number_or_field(args.grain_size, "grain-size", "m"),
+        cohesion=_number_or_field(args.cohesion, "cohesion", "N m-1"),
+        C=args.flux_C if args.u_star_it is None else None,
+        stability=args.stability,
+        direction=args.direction,
+        keep_u_star=not args.no_u_star,
+    )
+    skip = ("func", "inputs", "output", "command")
+    opts = {k: v for k, v in vars(args).items() if k not in skip and v not in (None, [], False)}
+    cmd = f"titanflux flux {' '.join(map(str, args.inputs))} -o {args.output} " + " ".join(
+        f"{k}={v}" for k, v in opts.items()
+    )
+    flux.attrs["history"] = flux.attrs["history"].replace("compute_flux(", f"[{cmd}] compute_flux(", 1)
+    summary = write_flux(
+        flux, out, scheduler=args.scheduler, progress=not args.quiet,
+        compression=None if args.compression == "none" else args.compression, complevel=args.complevel,
+    )
+    if not args.quiet:
+        c = summary.counts
+        print(
+            f"wrote {summary.path} ({c.get('points', 0)} points, {c.get('invalid', 0)} invalid, "
+            f"{summary.blocks} blocks) in {time.perf_counter() - t0:.1f} s"
+        )
+    return 0
