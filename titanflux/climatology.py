@@ -48,6 +48,7 @@ import numpy as np
 import xarray as xr
 
 from titanflux import __version__
+from titanflux.atomic import atomic_output
 from titanflux.direction import Convention, check_convention
 from titanflux.drift import (
     FRYBERGER_THRESHOLD_KNOTS,
@@ -1173,11 +1174,8 @@ def write_climatology(clim: xr.Dataset, path: str | os.PathLike, *, progress: bo
         The written file.
     """
     path = Path(path)
-    if not path.parent.exists():
-        raise FileNotFoundError(f"output folder does not exist: {path.parent}")
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
     encoding = {v: {"zlib": True, "complevel": 1} for v in clim.data_vars if clim[v].dtype.kind == "f"}
-    try:
+    with atomic_output(path) as tmp:
         if progress:
             from dask.diagnostics import ProgressBar
 
@@ -1185,10 +1183,6 @@ def write_climatology(clim: xr.Dataset, path: str | os.PathLike, *, progress: bo
                 clim.to_netcdf(tmp, format="NETCDF4", encoding=encoding)
         else:
             clim.to_netcdf(tmp, format="NETCDF4", encoding=encoding)
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
     return path
 
 

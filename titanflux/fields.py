@@ -26,7 +26,6 @@ import contextlib
 import datetime as _dt
 import math
 import os
-import uuid
 import warnings
 from collections import deque
 from collections.abc import Iterable, Mapping, Sequence
@@ -39,6 +38,7 @@ import numpy as np
 import xarray as xr
 
 from titanflux import __version__
+from titanflux.atomic import temporary_name
 from titanflux.environment import Environment, Thresholds, Titan
 from titanflux.kernel import FLAG_BITS as KERNEL_FLAG_BITS
 from titanflux.kernel import flux_kernel_flagged
@@ -1292,9 +1292,9 @@ def _writer_child_main() -> None:  # pragma: no cover  (runs in the writer proce
     import os  # noqa: PLC0415
     import pickle  # noqa: PLC0415
     import sys  # noqa: PLC0415
+    from multiprocessing import resource_tracker, shared_memory  # noqa: PLC0415
 
     import numpy as np  # noqa: PLC0415
-    from multiprocessing import resource_tracker, shared_memory  # noqa: PLC0415
 
     chan_in, chan_out = sys.stdin.buffer, sys.stdout.buffer
     sys.stdout = sys.stderr  # keep the message channel clean
@@ -1650,7 +1650,7 @@ def write_flux(
         if mine:
             attrs["coordinates"] = " ".join(mine)
         variables.append((name, dt.str, tuple(var.dims), fill, kwargs, attrs, cache))
-    tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex[:8]}.tmp")
+    tmp = temporary_name(path)
     spec = {
         "path": str(tmp),
         "dims": {d: int(n) for d, n in ds.sizes.items()},
@@ -1754,9 +1754,9 @@ def _iter_blocks(arrays: Mapping[str, xr.DataArray], blocks, sched):
             result = sched.gather(futs)
             yield b, assemble(*b, result)
         return
-    import dask  # noqa: PLC0415
-
     from concurrent.futures import ThreadPoolExecutor  # noqa: PLC0415
+
+    import dask  # noqa: PLC0415
 
     def run(b):
         return dask.compute(*pieces(*b), scheduler=sched)

@@ -89,9 +89,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import os
 import pathlib
-import uuid
 import warnings
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
@@ -104,6 +102,7 @@ from tqdm.auto import tqdm
 
 from titanflux import __version__
 from titanflux import titan_time as tt
+from titanflux.atomic import atomic_output
 from titanflux.environment import TITAN_RADIUS_M, Titan
 
 __all__ = [
@@ -984,10 +983,9 @@ def write_tam_like(
     slab = chunk_t * max(1, round(4 * _BLOCK_STEPS / chunk_t))  # steps written per call, whole chunks
     coords, attrs = _coords_and_attrs(gen, duration)
 
-    # temporary name in the target directory (same file system for os.replace); created by netCDF, so the
-    # final file gets the usual permissions (umask), unlike tempfile.mkstemp's 0600
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.{uuid.uuid4().hex[:12]}.tmp")
-    try:
+    # temporary name in the target directory (titanflux.atomic); created by netCDF, so the final file gets the
+    # usual permissions (umask)
+    with atomic_output(path) as tmp:
         with netCDF4.Dataset(tmp, "w", clobber=False, format="NETCDF4") as nc:
             nc.createDimension("time", None)
             nc.createDimension("lat", gen.nlat)
@@ -1033,8 +1031,4 @@ def write_tam_like(
                         bar.update(k1 - k0)
                 finally:
                     pending.cancel()
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
     return path

@@ -34,7 +34,6 @@ import csv
 import io
 import math
 import os
-import tempfile
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -42,6 +41,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from titanflux.atomic import atomic_output
 from titanflux.environment import Environment, Thresholds
 
 __all__ = [
@@ -552,15 +552,8 @@ class ThresholdTable:
         """Write the table as netCDF4, atomically (temporary file, then ``os.replace``)."""
         path = Path(path)
         ds = self.to_dataset()
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent or ".")
-        os.close(fd)
-        try:
+        with atomic_output(path) as tmp:
             ds.to_netcdf(tmp, engine="netcdf4")
-            os.replace(tmp, path)
-        except BaseException:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-            raise
         return path
 
     @classmethod
@@ -632,15 +625,8 @@ class ThresholdTable:
 
 
 def _atomic_write_text(path: Path, text: str) -> Path:
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent if str(path.parent) else ".")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    with atomic_output(path) as tmp:
+        tmp.write_text(text, encoding="utf-8", newline="")
     return path
 
 
