@@ -7,6 +7,8 @@ import math
 import numpy as np
 import pytest
 import xarray as xr
+from hypothesis import given
+from hypothesis import strategies as st
 
 from titanflux import climatology as C
 from titanflux import plotting as P
@@ -170,3 +172,167 @@ def test_standard_figures_for_the_demo(tmp_path, clim):
     written = P.write_standard_figures(clim, tmp_path, prefix="demo_")
     assert sorted(p.name for p in written) == ["demo_map.png", "demo_rose_equatorial_band.png", "demo_roses.png"]
     assert all(p.stat().st_size > 10_000 for p in written)
+
+
+# --------------------------------------------------------------------------------------------- layout and scales
+
+
+def _drawn(fig):
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    FigureCanvasAgg(fig).draw()
+    return fig.canvas.get_renderer()
+
+
+def _footprint(ax, renderer):
+    """Union of the window extents of a rose: its circle, title, compass labels and statistics text."""
+    from matplotlib.transforms import Bbox
+
+    parts = [ax.get_window_extent(renderer), ax.title.get_window_extent(renderer),
+             ax.xaxis.label.get_window_extent(renderer)]  # fmt: skip
+    parts += [t.get_window_extent(renderer) for t in ax.get_xticklabels() if t.get_text()]
+    return Bbox.union(parts)
+
+
+def _ring_values(ax):
+    """(azimuths [rad], printed values) of the ring labels of a rose."""
+    labels = [t for t in ax.texts if t.get_gid() == "ring_label"]
+    return np.array([t.get_position()[0] for t in labels]), np.array([float(t.get_text()) for t in labels])
+
+
+def _power_of_ten(text: str) -> int:
+    import re
+
+    match = re.search(r"times\$10\$\^\{(-?\d+)\}", text)
+    return int(match.group(1)) if match else 0
+
+
+@pytest.mark.parametrize("n", [1, 5, 12])
+def test_grid_of_roses_never_overlaps_and_fits_the_figure(clim, n):
+    points = [(float(la), float(lo)) for la in clim.lat.values for lo in clim.lon.values][:n]
+    fig = P.plot_roses(clim, points)
+    renderer = _drawn(fig)
+    polar = [ax for ax in fig.axes if ax.name == "polar"]
+    assert len(polar) == n
+    boxes = [_footprint(ax, renderer) for ax in polar]
+    header = [fig._suptitle.get_window_extent(renderer)] + [t.get_window_extent(renderer) for t in fig.texts]
+    page = fig.bbox
+    for k, box in enumerate(boxes):
+        assert page.x0 <= box.x0 and box.x1 <= page.x1 and page.y0 <= box.y0 and box.y1 <= page.y1, k
+        assert not any(box.overlaps(other) for other in boxes[k + 1:]), f"rose {k} overlaps a later rose"
+        assert not any(box.overlaps(h) for h in header), f"rose {k} overlaps the header"
+    for h in header:
+        assert page.x0 <= h.x0 and h.x1 <= page.x1 and h.y1 <= page.y1
+    # the ring labels of every rose sit at one azimuth
+    angles = {round(float(a), 9) for ax in polar for a in _ring_values(ax)[0]}
+    assert len(angles) == 1
+
+
+def test_grid_of_roses_shares_one_radial_scale_unless_asked(clim):
+    points = [(-50.0, 0.0), (10.0, 180.0), (50.0, 90.0)]
+    extents = []
+    for lat, lon in points:
+        st = C.point_statistics(clim, lat, lon).isel(year=0)
+        extents.append(max(float(st.sector_transport.max()), float(st.resultant_drift_potential)))
+    shared = P.plot_roses(clim, points)
+    tops = [ax.get_ylim()[1] for ax in shared.axes if ax.name == "polar"]
+    assert len(set(tops)) == 1 and max(extents) <= tops[0] <= 1.34 * max(extents)
+    assert any("common radial scale" in t.get_text() for t in shared.texts)
+    own = P.plot_roses(clim, points, share_scale=False)
+    polar = [ax for ax in own.axes if ax.name == "polar"]
+    for ax, extent in zip(polar, extents):
+        assert extent <= ax.get_ylim()[1] <= 1.34 * extent
+        assert ax.get_xlabel().startswith("rings:")  # each rose prints its scale
+    assert any("own radial scale" in t.get_text() for t in own.texts)
+    for ax in polar:  # bars still equal the totals on any scale
+        heights, _ = _bars(ax)
+        assert heights.sum() == pytest.approx(float(C.point_statistics(clim, *points[polar.index(ax)])
+                                                    .drift_potential[0]), rel=1e-9)  # fmt: skip
+
+
+def test_ring_labels_print_the_ring_radii_in_the_stated_units():
+    totals = np.zeros(16)
+    totals[4], totals[3], totals[5] = 4.13e5, 1e5, 5e4  # eastward: E, ENE, ESE
+    fig = P.plot_rose(totals, rdp=4.5e5, rdd=90.0)
+    ax = fig.axes[0]
+    theta, printed = _ring_values(ax)
+    exp = _power_of_ten(ax.get_xlabel())
+    assert exp == 5
+    np.testing.assert_allclose(printed * 10.0**exp, ax.get_yticks())
+    assert ax.get_ylim()[1] == pytest.approx(printed.max() * 10.0**exp)  # the outer circle is a labelled ring
+    assert ax.get_ylim()[1] >= 4.5e5
+    # labels keep clear of the bars and the arrow (all towards the east)
+    assert float(np.degrees(np.abs(((theta[0] - math.pi / 2) + math.pi) % (2 * math.pi) - math.pi))) > 60
+    with pytest.raises(ValueError, match="rmax"):
+        P.plot_rose(totals, rmax=1e5)
+
+
+def test_rose_titles_name_the_cell_the_point_and_the_year(clim):
+    fig = P.plot_rose_statistics(C.point_statistics(clim, 10.0, 180.0))
+    title = fig.axes[0].get_title()
+    assert "grid cell at 10.0$^\\circ$N, 180.0$^\\circ$E" in title and "nearest to 10$^\\circ$N" in title
+    assert "Titan year 0" in title and "partial Titan year" in title  # two days of data
+    band = P.plot_rose_statistics(C.band_statistics(clim)).axes[0].get_title()
+    assert "30$^\\circ$S$-$30$^\\circ$N (area-weighted)" in band
+
+
+@given(st.floats(min_value=1e-6, max_value=1e12, allow_nan=False, allow_infinity=False))
+def test_radial_scale_covers_the_data_with_three_to_five_even_rings(rmax):
+    top, ticks, exp = P._radial_scale(rmax)
+    assert rmax <= top <= 1.34 * rmax
+    assert 3 <= ticks.size <= 5 and ticks[-1] == top
+    np.testing.assert_allclose(np.diff(np.r_[0.0, ticks]), ticks[0], rtol=1e-9)
+    mant = ticks[0] / 10.0 ** math.floor(math.log10(ticks[0]) + 1e-9)
+    assert min(abs(mant - m) for m in (1.0, 2.0, 2.5, 5.0)) < 1e-9
+    assert exp == 0 or 1.0 <= top / 10.0**exp < 10.0
+
+
+def _designed_clim(decades: float = 4.0):
+    """Yearly transport towards the east-north-east whose magnitude falls 10^decades from equator to pole."""
+    lat = np.linspace(-84.0, 84.0, 15)
+    lon = np.arange(24) * 15.0
+    mag = 10.0 ** (6.0 - decades * np.abs(lat) / 84.0)[:, None] * np.ones(lon.size)[None, :]
+    az = np.radians(60.0 + 0.25 * lon)[None, :] * np.ones(lat.size)[:, None]
+    east, north = mag * np.sin(az), mag * np.cos(az)
+    dims = ("year", "lat", "lon")
+    return xr.Dataset(
+        {"transport_east": (dims, east[None]), "transport_north": (dims, north[None]),
+         "drift_potential": (dims, 1.2 * mag[None])},
+        coords={"year": [0], "lat": lat, "lon": lon},
+    ), mag, az  # fmt: skip
+
+
+def _quiver(fig):
+    from matplotlib.quiver import Quiver
+
+    (q,) = [c for c in fig.axes[0].get_children() if isinstance(c, Quiver)]
+    return q
+
+
+def test_direction_arrows_show_every_cell_with_one_length_and_the_true_direction():
+    clim, mag, az = _designed_clim(decades=3.5)
+    fig = P.plot_map(clim, stride=1)  # default with the RDP shading: direction arrows
+    q = _quiver(fig)
+    assert q.N == mag.size  # high latitudes (10^3.5 times weaker) keep their arrows
+    length = np.hypot(q.U, q.V)
+    np.testing.assert_allclose(length, length[0], rtol=1e-6)
+    # the arrows point along the transport (on the map: east = +x, north = +y)
+    np.testing.assert_allclose(np.arctan2(q.U, q.V), np.angle(np.exp(1j * az.ravel())), atol=1e-6)
+    cbar = next(a for a in fig.axes if "kg m$^{-1}$" in a.get_xlabel())
+    assert "fixed length" in cbar.get_xlabel()
+    # beyond arrow_decades the arrows are left out
+    assert _quiver(P.plot_map(clim, stride=1, arrow_decades=2.0)).N < mag.size
+
+
+def test_log_and_linear_arrows_grow_with_the_transport():
+    clim, mag, _ = _designed_clim()
+    order = np.argsort(mag.ravel(), kind="stable")
+    q = _quiver(P.plot_map(clim, stride=1, arrows="log", arrow_decades=4.5))
+    assert q.N == mag.size
+    log_len = np.hypot(q.U, q.V)
+    assert np.all(np.diff(log_len[order]) >= -1e-12)
+    assert log_len.max() / log_len.min() < 5  # 4 decades fold into a readable range of lengths
+    q = _quiver(P.plot_map(clim, stride=1, arrows="linear", min_arrow=0.0))
+    np.testing.assert_allclose(np.hypot(q.U, q.V) / mag.ravel(), np.hypot(q.U, q.V)[0] / mag.ravel()[0], rtol=1e-6)
+    with pytest.raises(ValueError, match="arrows"):
+        P.plot_map(clim, arrows="sqrt")
