@@ -91,3 +91,8 @@ def test_demo_end_to_end_and_resume(tmp_path, capsys):
     assert main(argv) == 0
     text = capsys.readouterr().out
     assert text.count("skipped") == 8
+    # the plot options beyond the demo's defaults
+    clim = str(out / "climatology.nc")
+    assert main(["plot", "map", clim, "-o", str(out / "m.png"), "--arrows", "log", "--projection", "robinson"]) == 0
+    assert main(["plot", "roses", clim, "-o", str(out / "r.png"), "--independent-scales", "--point", "0", "180"]) == 0
+    assert (out / "m.png").stat().st_size > 0 and (out / "r.png").stat().st_size > 0

@@ -75,6 +75,8 @@ def register(subparsers) -> None:
     g.add_argument("--point", type=float, nargs=2, action="append", metavar=("LAT", "LON"),
                    help="repeatable (default: 8 points at 0 and 20 N)")  # fmt: skip
     g.add_argument("--ncols", type=int, help="columns (default up to 4)")
+    g.add_argument("--independent-scales", action="store_true",
+                   help="give each rose its own radial scale (default: one scale for the grid)")
     g.add_argument("--year", type=int, help="Titan year number (default: the first)")
     common(g)
     g.set_defaults(func=_roses)
@@ -87,6 +89,11 @@ def register(subparsers) -> None:
     m.add_argument("--shade", choices=("resultant", "drift_potential", "none"), default="resultant")
     m.add_argument("--log", action=argparse.BooleanOptionalAction, default=None, help="log colour scale (default auto)")
     m.add_argument("--stride", type=int, help="draw every N-th arrow")
+    m.add_argument("--arrows", choices=("direction", "log", "linear"),
+                   help="arrow lengths: fixed (direction only), log10 of the magnitude, or proportional "
+                   "(default: direction with resultant shading, else log)")
+    m.add_argument("--arrow-decades", type=float, default=4.0,
+                   help="draw arrows down to this many decades below the largest (default 4)")
     m.add_argument("--rose-at", type=float, nargs=2, action="append", metavar=("LAT", "LON"), help="inset rose")
     m.add_argument("--year", type=int, help="Titan year number (default: the first)")
     common(m)
@@ -133,7 +140,7 @@ def _roses(args) -> int:
 
     with xr.open_dataset(args.clim) as clim:
         fig = plot_roses(clim.load(), [tuple(p) for p in args.point or _DEFAULT_ROSE_POINTS], year=args.year,
-                         ncols=args.ncols)  # fmt: skip
+                         ncols=args.ncols, share_scale=not args.independent_scales)  # fmt: skip
     return _save(fig, args)
 
 
@@ -142,7 +149,8 @@ def _map(args) -> int:
 
     with xr.open_dataset(args.clim) as clim:
         fig = plot_map(clim.load(), year=args.year, projection=args.projection, shade=args.shade, log=args.log,
-                       stride=args.stride, rose_points=[tuple(p) for p in args.rose_at or ()])  # fmt: skip
+                       stride=args.stride, rose_points=[tuple(p) for p in args.rose_at or ()],
+                       arrows=args.arrows, arrow_decades=args.arrow_decades)  # fmt: skip
     return _save(fig, args)
 
 
