@@ -330,11 +330,15 @@ def test_property_range_no_nan_flux_nonnegative(u, inv_l, z_i, thr, f):
 @given(inv_l=inv_l_values, z_i=z_i_values, thr=thresholds, f=st.floats(0.05, 3.0),
        lo=st.floats(1e-6, 1.0), span=st.floats(1.0, 1e4))
 def test_property_eta_nondecreasing_in_u(inv_l, z_i, thr, f, lo, span):
-    """Fixed 1/L and z_i (sigma/u* fixed): eta_q does not decrease with u* (up to float64 rounding)."""
+    """Fixed 1/L and z_i (sigma/u* fixed): eta_q does not decrease with u*, up to the kernel's accuracy.
+
+    The vectorised loop body and its scalar remainder round differently (FMA contraction), so identical inputs
+    at the two ends of an array can differ by a few 1e-15 (seen: 3.8e-15 at eta = 0.5); 1e-14 is that bound.
+    """
     it, ratio = thr
     u = np.geomspace(lo, lo * span, 400)
     eta, _ = flux_kernel(u, inv_l, z_i, it, it * ratio, **dict(P_TITAN, f_omega=f))
-    assert np.all(np.diff(eta) >= -1e-15)
+    assert np.all(np.diff(eta) >= -1e-14)
 
 
 # ---------------------------------------------------------------------------------------------- bad inputs

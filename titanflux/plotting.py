@@ -144,7 +144,9 @@ def _radial_scale(rmax: float) -> tuple[float, np.ndarray, int]:
                 if best is None or key < best[0]:
                     best = (key, step, count)
     (top, count), step = best[0], best[1]
+    top = max(top, rmax)  # count * step may round just below rmax (e.g. 4 * 2.5e-6 < 1e-5)
     ticks = step * np.arange(1, count + 1)
+    ticks[-1] = top
     exp = math.floor(math.log10(top) + 1e-12)
     return float(top), ticks, (0 if -3 <= exp < 4 else exp)
 

@@ -908,10 +908,12 @@ def ejecta_numbers(
     v = np.asarray(v_i, dtype=np.float64)
     vs = np.asarray(v_s, dtype=np.float64)
     with np.errstate(divide="ignore", invalid="ignore"):
-        n_e = energy_fraction * mass_ratio * v * v / (
-            2.0 * vs * vs * (1.0 + math.sqrt(5.0) * r_e * G2) + 2.0 * E_c_per_mass
+        # written with the ratio v_i/<v_s> so that tiny speeds (v^2 underflowing) keep their finite limit
+        ratio = v / vs
+        n_e = energy_fraction * mass_ratio * ratio * ratio / (
+            2.0 * (1.0 + math.sqrt(5.0) * r_e * G2) + np.where(E_c_per_mass == 0.0, 0.0, 2.0 * E_c_per_mass / (vs * vs))
         )
-        n_m = momentum_fraction * mass_ratio * v * cos_alpha_i / (vs * (1.0 + r_m * G2) * cos_alpha_s * cos_beta_s)
+        n_m = momentum_fraction * mass_ratio * ratio * cos_alpha_i / ((1.0 + r_m * G2) * cos_alpha_s * cos_beta_s)
     n_e = np.where(v == 0.0, 0.0, n_e)
     n_m = np.where(v == 0.0, 0.0, n_m)
     return n_e, n_m
