@@ -115,6 +115,7 @@ def phase_pipeline(path: str, out: str, compression: str, writer: str, scheduler
         "compute_wait": summary.compute_wait_seconds,
         "write_wait": summary.write_seconds,
         "writer": summary.writer,
+        "reader": summary.reader,
         "kernel_seconds": timing["kernel"],
         "block_seconds": timing["block"],
         "kernel_points": timing["points"],
@@ -218,7 +219,7 @@ def main(argv: list[str] | None = None) -> int:
           f"{pipe['blocks']} blocks   peak RSS {pipe['peak_rss_mb']:.0f} MiB (+ writer process "
           f"{pipe['peak_rss_children_mb']:.0f} MiB)")
     print(f"    of which the writing loop waited {pipe['compute_wait']:.1f} s for blocks (reading + kernel) and "
-          f"{pipe['write_wait']:.1f} s for the {pipe['writer']} writer")
+          f"{pipe['write_wait']:.1f} s for the {pipe['writer']} writer ({pipe['reader']} reader)")
     k_alone = kern["points"] / kern["seconds"]
     print(f"(c) kernel standalone          {k_alone / 1e6:8.1f} Mpoints/s  ({kern['points']:,} points in memory)")
     if pipe["kernel_seconds"] > 0:

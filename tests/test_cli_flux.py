@@ -96,3 +96,17 @@ def test_flux_help_lists_examples(capsys):
     text = capsys.readouterr().out
     for word in ("--scheduler", "--thresholds", "--map", "UST, RMOL, PBLH", "local:2"):
         assert word in text
+
+
+def test_flux_direct_reader_equals_the_dask_scheduler_path(tam_file, tmp_path):
+    """The default run (input read directly with netCDF4) writes the same bytes as the dask path."""
+    from titanflux.fields import write_flux  # noqa: PLC0415
+
+    fast, slow = tmp_path / "fast.nc", tmp_path / "slow.nc"
+    assert main(["flux", str(tam_file), "-o", str(fast), "-q", "--chunks", "10"]) == 0
+    assert main(["flux", str(tam_file), "-o", str(slow), "-q", "--chunks", "10", "--scheduler", "synchronous"]) == 0
+    a, b = xr.open_dataset(fast, decode_times=False), xr.open_dataset(slow, decode_times=False)
+    for name in a.variables:
+        va, vb = a[name].values.reshape(-1), b[name].values.reshape(-1)
+        np.testing.assert_array_equal(va.view(np.uint8), vb.view(np.uint8), err_msg=name)
+    assert write_flux(compute_flux(open_gcm(tam_file, chunks=10)), tmp_path / "x.nc", progress=False).reader == "direct"

@@ -666,3 +666,131 @@ def test_environment_parameters_reach_the_kernel():
                             g=env.g, kappa=env.kappa, z_s=env.z_s, z0=0.001, f_omega=1.0)  # fmt: skip
     np.testing.assert_allclose(out.eta_q.values, eta, rtol=1e-10, atol=1e-14)
     assert out.attrs["z0"] == 0.001 and out.attrs["thresholds_source"] == "test"
+
+
+# ------------------------------------------------------------------------------------------------ direct reader
+
+
+def _write_both(flux, tmp_path, tag):
+    """Write ``flux`` through the direct netCDF4 reader and through the dask graph; both summaries and files."""
+    fast, slow = tmp_path / f"{tag}_direct.nc", tmp_path / f"{tag}_dask.nc"
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", InvalidInputWarning)
+        s_fast = write_flux(flux, fast, progress=False, writer="thread")
+        s_slow = write_flux(flux, slow, progress=False, writer="thread", scheduler="synchronous")
+    return s_fast, s_slow, xr.open_dataset(fast, decode_times=False), xr.open_dataset(slow, decode_times=False)
+
+
+def _assert_identical_files(a, b):
+    assert sorted(a.variables) == sorted(b.variables)
+    for name in a.variables:
+        va, vb = a[name].values, b[name].values
+        assert va.dtype == vb.dtype, name
+        # bit for bit, NaN included (same NaN positions, same bytes)
+        np.testing.assert_array_equal(va.reshape(-1).view(np.uint8), vb.reshape(-1).view(np.uint8), err_msg=name)
+        _assert_same_attrs(a[name].attrs, b[name].attrs)
+    ha, hb = dict(a.attrs), dict(b.attrs)
+    ha.pop("history"), hb.pop("history")
+    _assert_same_attrs(ha, hb)
+
+
+def _assert_same_attrs(a, b):
+    assert sorted(a) == sorted(b)
+    for k in a:
+        np.testing.assert_array_equal(np.asarray(a[k]), np.asarray(b[k]), err_msg=k)
+
+
+def test_direct_reader_is_bit_identical_to_the_dask_path(tmp_path):
+    # two files out of order, blocks across the file boundary, km -> m, b_star -> 1/L, invalid points
+    a, b = tmp_path / "a.nc", tmp_path / "b.nc"
+    da = fms_file(a, nt=7, start_day=0.0, seed=4, units={"z_pbl": "km"})
+    fms_file(b, nt=6, start_day=7 / 24.0, seed=5, units={"z_pbl": "km"})
+    da["u_star"][2, 0, 1] = np.nan
+    da["u_star"][3, 1, 2] = -0.5
+    da["u_ref"][4, 0, 0] = np.inf
+    da["u_star"][5, 1, 1] = 0.0
+    da["z_pbl"].attrs["units"] = "km"
+    a.unlink()
+    da.to_netcdf(a)
+    flux = compute_flux(open_gcm([b, a], chunks=5, check=False))
+    s_fast, s_slow, x_fast, x_slow = _write_both(flux, tmp_path, "fms")
+    assert (s_fast.reader, s_slow.reader) == ("direct", "dask")
+    assert s_fast.counts == s_slow.counts and s_fast.counts["invalid"] == 3 and s_fast.blocks == 3
+    _assert_identical_files(x_fast, x_slow)
+    # the values are those of the eager computation (not just equal to each other)
+    eager = flux.compute()
+    np.testing.assert_array_equal(x_fast.mass_flux.values, eager.mass_flux.values.astype(np.float32))
+    np.testing.assert_array_equal(x_fast.invalid_flag.values, eager.invalid_flag.values)
+
+
+def test_direct_reader_with_obukhov_length_and_neutral(tmp_path):
+    path = tmp_path / "L.nc"
+    src = fms_file(tmp_path / "tmp.nc", nt=9, seed=6)
+    L = np.where(src.b_star.values > 0, 30.0, -80.0).astype(np.float32)
+    L[1, 0, 0], L[2, 1, 1], L[3, 0, 2] = 0.0, np.inf, -np.inf
+    src = src.drop_vars("b_star").assign(mol=(("time", "lat", "lon"), L, {"units": "m"}))
+    src.to_netcdf(path)
+    ds = open_gcm(path, mapping={"L": "mol"}, chunks=4, check=False)
+    for stability in ("monin_obukhov", "neutral"):
+        s_fast, s_slow, x_fast, x_slow = _write_both(compute_flux(ds, stability=stability), tmp_path, stability)
+        assert (s_fast.reader, s_slow.reader) == ("direct", "dask")
+        assert s_fast.counts == s_slow.counts
+        _assert_identical_files(x_fast, x_slow)
+    assert s_slow.counts["inv_L"] == 0  # neutral ignores L = 0
+
+
+def test_direct_reader_is_not_used_when_the_arrays_changed(tmp_path):
+    path = tmp_path / "in.nc"
+    fms_file(path, nt=8, seed=7)
+    ds = open_gcm(path, chunks=4, check=False)
+    flux = compute_flux(ds)
+    sub = flux.isel(lat=slice(0, 1))  # a selection after compute_flux: the recipe no longer applies
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", InvalidInputWarning)
+        assert write_flux(sub, tmp_path / "sub.nc", progress=False).reader == "dask"
+        # thresholds varying in space, or a changed input variable: dask as well
+        it = xr.full_like(ds.u_star.isel(time=0, drop=True), 0.03).load()
+        th = {"u_star_it": it, "u_star_ft": 0.12, "C": 2.5}
+        assert write_flux(compute_flux(ds, th), tmp_path / "th.nc", progress=False).reader == "dask"
+        ds2 = ds.assign(u_star=ds.u_star * 1.0)
+        assert write_flux(compute_flux(ds2), tmp_path / "u2.nc", progress=False).reader == "dask"
+        assert write_flux(flux, tmp_path / "full.nc", progress=False).reader == "direct"
+    full, part = xr.open_dataset(tmp_path / "full.nc"), xr.open_dataset(tmp_path / "sub.nc")
+    np.testing.assert_array_equal(full.mass_flux.values[:, :1], part.mass_flux.values)
+
+
+def test_non_nan_fill_value_falls_back_to_the_dask_path(tmp_path):
+    path = tmp_path / "fill.nc"
+    src = fms_file(tmp_path / "tmp.nc", nt=6, seed=8)
+    src["u_star"][1, 0, 0] = np.nan
+    src.to_netcdf(path, encoding={"u_star": {"_FillValue": np.float32(-999.0)}})
+    flux = compute_flux(open_gcm(path, chunks=3, check=False))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", InvalidInputWarning)
+        s = write_flux(flux, tmp_path / "out.nc", progress=False)
+    assert s.reader == "dask" and s.counts["u_star"] == 1
+
+
+def test_direct_reader_failure_leaves_no_file(tmp_path, monkeypatch):
+    import titanflux.fields as fields_mod
+
+    path = tmp_path / "in.nc"
+    fms_file(path, nt=12, seed=9)
+    flux = compute_flux(open_gcm(path, chunks=3, check=False))
+    calls = []
+    real = fields_mod.flux_block
+
+    def failing(*a, **k):
+        calls.append(1)
+        if len(calls) == 2:
+            raise Boom("simulated failure in the second block")
+        return real(*a, **k)
+
+    monkeypatch.setattr(fields_mod, "flux_block", failing)
+    out = tmp_path / "out"
+    out.mkdir()
+    with pytest.raises(Boom):
+        write_flux(flux, out / "flux.nc", progress=False, writer="thread")
+    assert list(out.iterdir()) == []
+    monkeypatch.setattr(fields_mod, "flux_block", real)
+    assert write_flux(flux, out / "flux.nc", progress=False).reader == "direct"  # the input is not left locked

@@ -120,7 +120,7 @@ class ImplausibleInputWarning(UserWarning):
 # ==============================================================================================================
 
 
-@numba.njit(parallel=True, cache=True, error_model="numpy")
+@numba.njit(parallel=True, nogil=True, cache=True, error_model="numpy")
 def _finish_block(eta, q, flag, east, north, c_fac, qe, qn):  # pragma: no cover  (compiled)
     """Second pass over flat arrays after the kernel: flux-coefficient field, direction, masking.
 
@@ -137,12 +137,19 @@ def _finish_block(eta, q, flag, east, north, c_fac, qe, qn):  # pragma: no cover
         f |= np.int32(0 if s2 < np.inf else 16)  # NaN/infinite components (or |wind| > 1e154)
         f |= np.int32(0 if (c > 0.0 and c < np.inf) else 8)  # invalid flux coefficient
         bad = (f & 31) != 0
-        inv = 1.0 / math.sqrt(s2) if s2 > 0.0 else 0.0  # calm: a zero vector, never NaN
+        # unit vector from components scaled by their larger magnitude, so that tiny winds (whose squares
+        # underflow) keep their direction; calm (both zero) gives a zero vector, never NaN
+        m = max(abs(e), abs(nn))
+        mm = m if m > 0.0 else 1.0  # (a division, not a reciprocal: 1/m overflows for subnormal m)
+        es = e / mm
+        ns = nn / mm
+        s2s = es * es + ns * ns
+        inv = 1.0 / math.sqrt(s2s) if s2s > 0.0 else 0.0
         qq = np.nan if bad else np.float64(q[i]) * c
         eta[i] = np.nan if bad else eta[i]
         q[i] = qq
-        qe[i] = qq * (e * inv)
-        qn[i] = qq * (nn * inv)
+        qe[i] = qq * (es * inv)
+        qn[i] = qq * (ns * inv)
         flag[i] = np.uint8(f)
 
 
@@ -370,7 +377,7 @@ def _fix_field_dims(da: xr.DataArray, name: str, *, require_time: bool = True) -
     return da.transpose(*want)
 
 
-@numba.njit(parallel=True, cache=True, error_model="numpy")
+@numba.njit(parallel=True, nogil=True, cache=True, error_model="numpy")
 def _inv_l_loop(b, u, kappa, out):  # pragma: no cover  (compiled)
     for i in numba.prange(b.shape[0]):
         uu = np.float64(u[i])
@@ -483,13 +490,16 @@ def to_canonical(
         aliases.update(mapping)
     ds = _rename_dims(ds)
     out = {}
+    recipe: dict[str, tuple[str, float | None]] = {}
     for canon, fname in aliases.items():
         if fname in ds.variables and fname not in ds.dims:
             da = _fix_field_dims(ds[fname], f"{canon} (file variable {fname!r})")
             out[canon] = _convert_units(da, canon, fname, units.get(canon))
+            recipe[canon] = (fname, _plain_read_factor(ds[fname], canon, units.get(canon)))
         elif canon in mapping:
             raise ValueError(f"{canon}: variable {fname!r} given in mapping is not in {source} (has {sorted(names)})")
     # stability: prefer inv_L, then L, then b_star
+    stab_source = next((k for k in ("inv_L", "L", "b_star") if k in out), None)
     tmp = xr.Dataset(out)
     inv = _stability_from(tmp, kappa)
     for k in ("L", "b_star"):
@@ -523,7 +533,47 @@ def to_canonical(
     result = xr.Dataset(out, coords={k: v for k, v in ds.coords.items() if set(v.dims) <= set(FIELD_DIMS)})
     result.attrs = {k: v for k, v in ds.attrs.items() if k in ("history", "title", "source", "institution")}
     result.attrs["titanflux_input_model"] = model
+    # how each variable follows from the file's, for write_flux's direct reader (private; see _direct_plan)
+    result.encoding[_RECIPE_KEY] = {
+        "vars": {
+            k: recipe[k] for k in [*result.data_vars, "L", "b_star"] if k in recipe and (k in result or k == stab_source)
+        },
+        "stability": stab_source if "inv_L" in result else None,
+        "kappa": float(kappa),
+    }
     return result
+
+
+#: Private encoding keys of the direct-read recipe: per file (to_canonical), of the inputs (open_gcm) and of the
+#: flux dataset (compute_flux, read by write_flux).
+_RECIPE_KEY = "_titanflux_recipe"
+_INPUTS_PLAN_KEY = "_titanflux_inputs_plan"
+_FLUX_PLAN_KEY = "_titanflux_flux_plan"
+
+
+def _plain_read_factor(da: xr.DataArray, name: str, units_override: str | None) -> float | None:
+    """The unit factor of a variable that is a plain netCDF read times that factor, else None.
+
+    Plain: float32/float64 in the file and in memory, dimensions exactly (time, lat, lon), no scale_factor,
+    add_offset or non-NaN fill value to decode (xarray's decoding is then the identity).
+    """
+    enc = da.encoding
+    if tuple(da.dims) != FIELD_DIMS or da.dtype not in (np.float32, np.float64):
+        return None
+    if np.dtype(enc.get("dtype", da.dtype)) != da.dtype:
+        return None
+    for key in ("scale_factor", "add_offset"):
+        if key in enc or key in da.attrs:
+            return None
+    for key in ("_FillValue", "missing_value"):
+        for v in (enc.get(key), da.attrs.get(key)):
+            if v is not None and not np.all(np.isnan(np.asarray(v, dtype=np.float64))):
+                return None
+    try:
+        units = _units_of(da, units_override, name, "?")
+        return float(conversion_factor(units, CANONICAL[name].units, name=name))
+    except ValueError:
+        return None
 
 
 def check_plausible(ds: xr.Dataset, *, source: str = "input", warn: bool = True) -> dict[str, tuple[int, int]]:
@@ -736,15 +786,16 @@ def open_gcm(
              for v in raw.data_vars if "time" in raw[v].dims}
         )  # fmt: skip
         canon = to_canonical(raw, **kw)
+        recipe = canon.encoding.get(_RECIPE_KEY)
         canon = canon.drop_vars([c for c in ("time", "XTIME") if c in canon.variables and c not in canon.dims])
         canon = canon.assign_coords(time=("time", seconds))
         canon["time"].attrs = {**_TIME_ATTRS, "comment": f"elapsed time since {ref}; input time units: {desc}"}
-        pieces.append((float(seconds[0]) if seconds.size else math.inf, str(p), canon))
+        pieces.append((float(seconds[0]) if seconds.size else math.inf, str(p), canon, recipe))
     pieces.sort(key=lambda x: x[0])
     if len(pieces) == 1:
         ds = pieces[0][2]
     else:
-        for (_, pa, a), (_, pb, b) in zip(pieces[:-1], pieces[1:]):
+        for (_, pa, a, _), (_, pb, b, _) in zip(pieces[:-1], pieces[1:]):
             if a.sizes["time"] and b.sizes["time"] and not float(a["time"][-1]) < float(b["time"][0]):
                 raise ValueError(f"time in {pb!r} overlaps {pa!r}: time is not strictly increasing across files")
             for c in ("lat", "lon"):
@@ -773,7 +824,39 @@ def open_gcm(
     ds.attrs["titanflux_inputs"] = " ".join(str(p) for p in paths)
     if hist:
         ds.attrs["history"] = hist
+    ds.encoding.pop(_RECIPE_KEY, None)
+    plan = _segments_plan(ds, pieces)
+    if plan is not None:
+        ds.encoding[_INPUTS_PLAN_KEY] = plan
     return ds
+
+
+def _segments_plan(ds: xr.Dataset, pieces) -> dict | None:
+    """The direct-read description of :func:`open_gcm`'s result, or None when some variable is not plain.
+
+    ``segments``: ``(path, time steps, {canonical: (file variable, unit factor)})`` in time order;
+    ``names``: the dask name of each variable, which :func:`compute_flux` and :func:`write_flux` compare to
+    make sure that the arrays they are given are still these very ones (any later change gives new names).
+    """
+    segments, stab, kappa = [], None, None
+    for i, (_, p, canon, recipe) in enumerate(pieces):
+        if not recipe or any(f is None for _, f in recipe["vars"].values()):
+            return None
+        expected = {k for k in recipe["vars"] if k not in ("L", "b_star")}
+        if expected | ({"inv_L"} if recipe["stability"] else set()) != set(canon.data_vars):
+            return None
+        same = recipe["stability"] == stab and recipe["kappa"] == kappa and set(recipe["vars"]) == set(segments[0][2])
+        if i and not same:
+            return None
+        stab, kappa = recipe["stability"], recipe["kappa"]
+        segments.append((p, int(canon.sizes["time"]), dict(recipe["vars"])))
+    names = {}
+    for v in ds.data_vars:
+        name = getattr(ds[v].data, "name", None)
+        if not isinstance(name, str) or tuple(ds[v].dims) != FIELD_DIMS:
+            return None
+        names[v] = name
+    return {"segments": segments, "stability": stab, "kappa": kappa, "names": names}
 
 
 # ==============================================================================================================
@@ -1123,6 +1206,16 @@ def compute_flux(
     for k in ("titanflux_inputs", "titanflux_input_model"):
         if k in ds.attrs:
             out.attrs[k] = ds.attrs[k]
+    plan = ds.encoding.get(_INPUTS_PLAN_KEY) if lazy and not extra_arrays else None
+    if plan is not None:
+        canon_of = {"u_star": "u_star", "inv_L": "inv_L", "z_i": "z_i", "east": ce, "north": cn}
+        inputs = {n: canon_of[n] for n in present}
+        if all(getattr(fields[n].data, "name", None) == plan["names"].get(c) for n, c in inputs.items()):
+            out.encoding[_FLUX_PLAN_KEY] = {
+                "segments": plan["segments"], "stability": plan["stability"], "kappa": plan["kappa"],
+                "inputs": inputs, "scalars": dict(extra_scalars), "params": dict(params),
+                "names": {v: out[v].data.name for v in out.data_vars if _is_lazy(out[v])},
+            }  # fmt: skip
     if warn and not lazy:
         warn_invalid(flag_counts(out["invalid_flag"].values), where="compute_flux")
     return out
@@ -1154,6 +1247,9 @@ class FluxWriteSummary:
         this is large) [s].
     writer : str
         ``"process"`` or ``"thread"``.
+    reader : str
+        ``"direct"`` (the input files read block by block with netCDF4, see :func:`write_flux`), ``"dask"``
+        (the dask graph computed) or ``"memory"`` (in-memory dataset).
     """
 
     path: Path
@@ -1163,6 +1259,7 @@ class FluxWriteSummary:
     compute_wait_seconds: float = 0.0
     write_seconds: float = 0.0
     writer: str = ""
+    reader: str = ""
 
 
 def _netcdf_lock():
@@ -1553,6 +1650,14 @@ def write_flux(
     written (no second pass), stored as attributes of ``invalid_flag`` and reported in an
     :class:`InvalidInputWarning`.
 
+    Direct reader: when ``ds`` is, unchanged, the result of :func:`compute_flux` on :func:`open_gcm` output
+    whose variables are plain netCDF floats (no scale/offset or non-NaN fill value to decode; units, renames
+    and b_star or L -> 1/L are applied to the numpy blocks), with scalar thresholds, and ``scheduler`` is None
+    (no distributed client active), the input blocks are read with netCDF4 directly -- a background thread
+    reads the next blocks while this one runs the kernel -- instead of through the dask graph (xarray's
+    indexing layers cost ~30 % of the read time). The values are the same operations on the same numbers, bit
+    for bit; any other dataset, or any ``scheduler``, takes the dask path. ``FluxWriteSummary.reader`` says which.
+
     Parameters
     ----------
     ds : xarray.Dataset
@@ -1608,9 +1713,11 @@ def write_flux(
     static = [v for v in ds.data_vars if "time" not in ds[v].dims]
     if not streamed:
         raise ValueError("nothing to write: no variable depends on time")
+    plan = ds.encoding.get(_FLUX_PLAN_KEY)
     if any(_is_lazy(ds[v]) for v in streamed):
         ds = ds.unify_chunks()
     arrays = {v: ds[v].transpose("time", *[d for d in ds[v].dims if d != "time"]) for v in streamed}
+    plan = _direct_plan(plan, arrays) if scheduler is None else None
     first = arrays[streamed[0]]
     space = int(np.prod([first.sizes[d] for d in first.dims if d != "time"])) or 1
     blocks = _time_blocks(first, time_chunk or max(1, DEFAULT_BLOCK_POINTS // space))
@@ -1663,6 +1770,7 @@ def write_flux(
     use_process = writer == "process" or (writer == "auto" and total_bytes >= _PROCESS_WRITER_MIN_BYTES)
 
     counts: dict[str, int] = {}
+    reader = ""
     waited = writing = 0.0
     trim = _malloc_trim()
     sink = None
@@ -1682,16 +1790,22 @@ def write_flux(
             sink = _ThreadWriter(spec)
         with scheduler_context(scheduler) as sched:
             t_wait = _time.perf_counter()
-            for (t0, t1), block in _iter_blocks(arrays, blocks, sched):
-                t_got = _time.perf_counter()
-                waited += t_got - t_wait
-                if "invalid_flag" in block:
-                    _add_counts(counts, flag_counts(block["invalid_flag"]))
-                bar.update(sink.write(t0, t1, block))
-                del block
-                trim()
-                t_wait = _time.perf_counter()
-                writing += t_wait - t_got
+            if plan is not None and sched is None:
+                reader, source = "direct", _iter_blocks_direct(plan, blocks, streamed)
+            else:
+                reader = "dask" if any(_is_lazy(a) for a in arrays.values()) else "memory"
+                source = _iter_blocks(arrays, blocks, sched)
+            with contextlib.closing(source):  # on error: stop the prefetching and close the inputs at once
+                for (t0, t1), block in source:
+                    t_got = _time.perf_counter()
+                    waited += t_got - t_wait
+                    if "invalid_flag" in block:
+                        _add_counts(counts, flag_counts(block["invalid_flag"]))
+                    bar.update(sink.write(t0, t1, block))
+                    del block
+                    trim()
+                    t_wait = _time.perf_counter()
+                    writing += t_wait - t_got
         final = {}
         if "invalid_flag" in arrays and counts:
             final["invalid_flag"] = {f"count_{_FLAG_MEANINGS[k]}": np.int64(counts[k]) for k in FLAG_BITS}
@@ -1712,10 +1826,114 @@ def write_flux(
     summary = FluxWriteSummary(
         path=path, counts=counts, blocks=len(blocks), seconds=_time.perf_counter() - t_start,
         compute_wait_seconds=waited, write_seconds=writing, writer="process" if use_process else "thread",
+        reader=reader,
     )  # fmt: skip
     if warn and counts:
         warn_invalid(counts, where=f"write_flux({path.name})", stacklevel=2)
     return summary
+
+
+def _direct_plan(plan: Mapping[str, Any] | None, arrays: Mapping[str, xr.DataArray]) -> dict | None:
+    """The recipe of :func:`compute_flux` if every variable to write is still the array it describes, else None.
+
+    The dask name of an array is a hash of its whole graph: any selection, arithmetic or rechunking done after
+    :func:`compute_flux` changes it, and the general (dask) path is then taken.
+    """
+    if not plan:
+        return None
+    names = plan.get("names", {})
+    for v, a in arrays.items():
+        if v not in FLUX_VARIABLES or names.get(v) is None or getattr(a.data, "name", None) != names[v]:
+            return None
+    return dict(plan)
+
+
+def _direct_block(plan: Mapping[str, Any], raw: Mapping[str, np.ndarray], names: Sequence[str]) -> dict:
+    """The flux variables of one block from the raw file values: the same operations, in the same order, as
+    the dask graph of :func:`open_gcm` + :func:`compute_flux` (1/L, :func:`flux_block`; the unit factors are
+    applied by the reader)."""
+    vals = dict(raw)
+    stab = plan["stability"]
+    if stab == "L":
+        L = vals["L"]
+        vals["inv_L"] = 1.0 / np.where(L != 0, L, np.nan)
+    elif stab == "b_star":
+        vals["inv_L"] = _inv_l_from_b_star(vals["b_star"], vals["u_star"], kappa=float(plan["kappa"]))
+    inp = {role: vals[canon] for role, canon in plan["inputs"].items()}
+    sc = plan["scalars"]
+    eta, q, qe, qn, flag = flux_block(
+        inp["u_star"], inp.get("inv_L", 0.0), inp.get("z_i"), inp["east"], inp["north"],
+        sc["u_star_it"], sc["u_star_ft"], sc["C"], **plan["params"],
+    )  # fmt: skip
+    out = {"eta_q": eta, "mass_flux": q, "mass_flux_east": qe, "mass_flux_north": qn, "invalid_flag": flag,
+           "u_star": inp["u_star"]}  # fmt: skip
+    return {n: out[n] for n in names}
+
+
+def _iter_blocks_direct(plan: Mapping[str, Any], blocks, names: Sequence[str], depth: int = 2):
+    """Yield ((t0, t1), {name: numpy block}) reading the input files directly with netCDF4.
+
+    A background thread reads the next ``depth`` blocks (netCDF4 releases the GIL in the HDF5 calls, under the
+    netCDF/HDF5 lock) while this thread converts units and runs the kernel on the current one.
+    """
+    from concurrent.futures import ThreadPoolExecutor  # noqa: PLC0415
+
+    import netCDF4  # noqa: PLC0415
+
+    lock = _netcdf_lock()
+    segments = plan["segments"]
+    need = set(plan["inputs"].values())
+    if plan["stability"] in ("L", "b_star"):
+        need = (need - {"inv_L"}) | {plan["stability"], "u_star"}
+    need = sorted(need)
+    files: list = []
+    starts = np.cumsum([0] + [n for _, n, _ in segments])
+
+    def read(t0: int, t1: int) -> dict[str, np.ndarray]:
+        parts: dict[str, list[np.ndarray]] = {c: [] for c in need}
+        with lock:
+            for k, (nc, (_, _, rec)) in enumerate(zip(files, segments)):
+                a, b = max(t0, int(starts[k])), min(t1, int(starts[k + 1]))
+                if a >= b:
+                    continue
+                for c in need:
+                    fname, factor = rec[c]
+                    arr = np.asarray(nc.variables[fname][a - starts[k] : b - starts[k]])
+                    parts[c].append(arr * factor if factor != 1.0 else arr)  # as to_canonical does
+        return {c: p[0] if len(p) == 1 else np.concatenate(p) for c, p in parts.items()}
+
+    pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="titanflux-read")
+    pending: deque = deque()
+    try:
+        with lock:
+            old = netCDF4.get_chunk_cache()
+            netCDF4.set_chunk_cache(_INPUT_CHUNK_CACHE, old[1], old[2])
+            try:
+                for path, _, _ in segments:
+                    nc = netCDF4.Dataset(path, "r")
+                    files.append(nc)
+                    nc.set_auto_maskandscale(False)
+            finally:
+                netCDF4.set_chunk_cache(*old)
+        it = iter(blocks)
+        for b in it:
+            pending.append((b, pool.submit(read, *b)))
+            if len(pending) >= depth:
+                break
+        while pending:
+            b, fut = pending.popleft()
+            nxt = next(it, None)
+            if nxt is not None:
+                pending.append((nxt, pool.submit(read, *nxt)))
+            yield b, _direct_block(plan, fut.result(), names)
+    finally:
+        for _, fut in pending:
+            fut.cancel()
+        pool.shutdown(wait=True)
+        with lock:
+            for nc in files:
+                with contextlib.suppress(Exception):
+                    nc.close()
 
 
 def _iter_blocks(arrays: Mapping[str, xr.DataArray], blocks, sched):

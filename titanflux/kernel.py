@@ -624,7 +624,7 @@ def _point(u, il, zi, it, ft, c0, qfac, use_zi, low):
     return eta, q, flag
 
 
-@numba.njit(parallel=True, cache=True, error_model="numpy", fastmath=_FASTMATH)
+@numba.njit(parallel=True, nogil=True, cache=True, error_model="numpy", fastmath=_FASTMATH)
 def _kernel_1d(u, il, zi, it, ft, c0, qfac, use_zi, eta_out, q_out, flag_out):
     """Fused loop over flat points; il, zi, it, ft are 1-d arrays of len(u) or scalars."""
     low = _float32_like(eta_out)
