@@ -71,6 +71,7 @@ def phase_pipeline(path: str, out: str, compression: str, writer: str, scheduler
     import warnings
 
     import titanflux.fields as fields
+    import titanflux.flux_writer as flux_writer
 
     timing = {"kernel": 0.0, "block": 0.0, "points": 0}
     lock = threading.Lock()
@@ -97,7 +98,9 @@ def phase_pipeline(path: str, out: str, compression: str, writer: str, scheduler
     one = np.ones(4, dtype=np.float32)
     fields.flux_block(one * 0.05, one * -0.01, one * 500, one, one, 0.03, 0.12, 2.5, rho_f=5.3, g=1.352)
     if scheduler is None:  # the timers see the calls made in this process only
+        # flux_block runs from fields (the dask graph of compute_flux) and from flux_writer (the direct reader)
         fields.flux_kernel_flagged, fields.flux_block = timed_kernel, timed_block
+        flux_writer.flux_block = timed_block
     t0 = time.perf_counter()
     ds = fields.open_gcm(path)
     flux = fields.compute_flux(ds)

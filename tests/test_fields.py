@@ -772,13 +772,13 @@ def test_non_nan_fill_value_falls_back_to_the_dask_path(tmp_path):
 
 
 def test_direct_reader_failure_leaves_no_file(tmp_path, monkeypatch):
-    import titanflux.fields as fields_mod
+    import titanflux.flux_writer as writer_mod  # the direct reader calls flux_block from there
 
     path = tmp_path / "in.nc"
     fms_file(path, nt=12, seed=9)
     flux = compute_flux(open_gcm(path, chunks=3, check=False))
     calls = []
-    real = fields_mod.flux_block
+    real = writer_mod.flux_block
 
     def failing(*a, **k):
         calls.append(1)
@@ -786,11 +786,11 @@ def test_direct_reader_failure_leaves_no_file(tmp_path, monkeypatch):
             raise Boom("simulated failure in the second block")
         return real(*a, **k)
 
-    monkeypatch.setattr(fields_mod, "flux_block", failing)
+    monkeypatch.setattr(writer_mod, "flux_block", failing)
     out = tmp_path / "out"
     out.mkdir()
     with pytest.raises(Boom):
         write_flux(flux, out / "flux.nc", progress=False, writer="thread")
     assert list(out.iterdir()) == []
-    monkeypatch.setattr(fields_mod, "flux_block", real)
+    monkeypatch.setattr(writer_mod, "flux_block", real)
     assert write_flux(flux, out / "flux.nc", progress=False).reader == "direct"  # the input is not left locked

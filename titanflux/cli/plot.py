@@ -167,7 +167,12 @@ def _threshold(ds: xr.Dataset, name: str, value, point) -> float:
 
 
 def _ustar_hist(args) -> int:
-    from titanflux.plotting import _lat_band, _latlon, between_fraction, plot_ustar_histograms  # noqa: PLC0415
+    from titanflux.plotting import (  # noqa: PLC0415
+        _lat_band,
+        _latlon,
+        between_fraction,
+        plot_ustar_histograms,
+    )
 
     with open_flux(args.flux) as ds:
         point = tuple(args.point)
