@@ -1083,7 +1083,11 @@ def climatology(
         reg = reg.assign_coords(region=("region", np.array(labels, dtype=object), {"long_name": "region name"}))
         for v in reg.data_vars:
             reg[v].attrs = dict(out[v[len("region_"):]].attrs) if v[len("region_"):] in out else reg[v].attrs
-            reg[v].attrs["long_name"] = "area-weighted " + reg[v].attrs.get("long_name", v)
+            base = reg[v].attrs.get("long_name", v)
+            if v == "region_invalid_count":  # a plain total over the region's cells (see _area_mean)
+                reg[v].attrs["long_name"] = base + ", summed over the region's cells"
+            else:  # accumulators are area-weighted means; ratios are derived from them; a point is its cell
+                reg[v].attrs["long_name"] = base + ", area-weighted over the region (a point: its grid cell)"
             reg[v].attrs.pop("cell_methods", None)
         reg["region_bounds"] = (("region", "region_bound"), np.array([s[2] for s in summaries], dtype=float), {
             "units": "degree", "long_name": "region box: lat_min lat_max lon_west lon_east (a point: its cell)"})
