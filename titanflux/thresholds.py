@@ -43,6 +43,7 @@ import numpy as np
 
 from titanflux.atomic import atomic_output
 from titanflux.environment import Environment, Thresholds
+from titanflux.validation import checked_array
 
 __all__ = [
     "fluid_threshold_shao_lu",
@@ -83,18 +84,8 @@ _NODE_RTOL = 1e-9  # relative slack at the table edges (e.g. 250 um written as 2
 
 
 def _positive_array(name: str, value, *, allow_zero: bool = False) -> np.ndarray:
-    try:
-        a = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} must be numeric, got {value!r}") from exc
-    if np.isnan(a).any():
-        raise ValueError(f"{name} contains NaN")
-    if not np.isfinite(a).all():
-        raise ValueError(f"{name} must be finite")
-    bad = (a < 0) if allow_zero else (a <= 0)
-    if bad.any():
-        raise ValueError(f"{name} must be {'>=' if allow_zero else '>'} 0, got {a[bad].flat[0]!r}")
-    return a
+    """float64 array checked finite and > 0 (>= 0 with ``allow_zero``) (titanflux.validation)."""
+    return checked_array(name, value, lower=0.0, strict=not allow_zero)
 
 
 def _out(x):

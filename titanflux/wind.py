@@ -53,6 +53,7 @@ import numpy as np
 from scipy.special import lambertw
 
 from titanflux.environment import Environment
+from titanflux.validation import checked_array
 
 __all__ = [
     "RE_K_SMOOTH",
@@ -214,20 +215,8 @@ def _out(x: np.ndarray):
 
 
 def _array(name: str, value, *, lower: float, strict: bool) -> np.ndarray:
-    """float64 array of a physical input, checked finite and >= (or >) ``lower``."""
-    try:
-        a = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} must be numeric, got {value!r}") from exc
-    if np.isnan(a).any():
-        raise ValueError(f"{name} contains NaN")
-    if not np.isfinite(a).all():
-        raise ValueError(f"{name} must be finite, got an infinite value")
-    bad = a <= lower if strict else a < lower
-    if bad.any():
-        op = ">" if strict else ">="
-        raise ValueError(f"{name} must be {op} {lower:g}, got {a[bad].flat[0]!r}")
-    return a
+    """float64 array of a physical input, checked finite and >= (or >) ``lower`` (titanflux.validation)."""
+    return checked_array(name, value, lower=lower, strict=strict)
 
 
 def _params(nu: float | None, kappa: float | None, env: Environment | None) -> tuple[float, float]:
