@@ -39,6 +39,7 @@ from scipy.integrate import quad
 from scipy.special import log_ndtr
 
 from titanflux.environment import Environment
+from titanflux.validation import checked_array
 
 #: Public names of :mod:`titanflux.splash_sampler` served by this module's ``__getattr__`` (PEP 562).
 _SAMPLER_NAMES = (
@@ -299,12 +300,8 @@ def bond_stiffness(d, E):
     numpy.ndarray or float
         k_n [N m-1].
     """
-    dd = _float_array("d", d)
-    EE = _float_array("E", E)
-    if (dd <= 0).any():
-        raise ValueError("d must be > 0")
-    if (EE <= 0).any():
-        raise ValueError("E must be > 0")
+    dd = checked_array("d", d)
+    EE = checked_array("E", E)
     return _out(np.asarray(0.25 * math.pi * EE * dd))
 
 
@@ -323,12 +320,8 @@ def bond_strength(d, beta):
     numpy.ndarray or float
         F_phi [N].
     """
-    dd = _float_array("d", d)
-    bb = _float_array("beta", beta)
-    if (dd <= 0).any():
-        raise ValueError("d must be > 0")
-    if (bb < 0).any():
-        raise ValueError("beta must be >= 0")
+    dd = checked_array("d", d)
+    bb = checked_array("beta", beta, strict=False)
     return _out(np.asarray(bb * dd))
 
 
@@ -349,15 +342,9 @@ def bond_energy(F_phi, k_n, N_c):
     numpy.ndarray or float
         phi [J].
     """
-    F = _float_array("F_phi", F_phi)
-    k = _float_array("k_n", k_n)
-    n = _float_array("N_c", N_c)
-    if (F < 0).any():
-        raise ValueError("F_phi must be >= 0")
-    if (k <= 0).any():
-        raise ValueError("k_n must be > 0")
-    if (n <= 0).any():
-        raise ValueError("N_c must be > 0")
+    F = checked_array("F_phi", F_phi, strict=False)
+    k = checked_array("k_n", k_n)
+    n = checked_array("N_c", N_c)
     return _out(np.asarray(n * F * F / (2.0 * k)))
 
 
