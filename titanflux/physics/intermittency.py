@@ -62,6 +62,7 @@ from scipy.special import erfc as _erfc
 from titanflux.core.flags import KERNEL_FLAG_BITS, flag_problem
 from titanflux.core.validation import float_dtype_of, unmasked
 
+from titanflux.physics.eta_stages import CHUNK, FLOAT32_MAX, FLOAT64_MAX, N_SCRATCH, X_CLIP, eta_q_chunk, part
 from titanflux.physics.fastmath import (
     ERFCX32_A,
     ERFCX32_B,
@@ -70,15 +71,12 @@ from titanflux.physics.fastmath import (
     ERFCX_B,
     ERFCX_L,
     ERFCX_TMAX,
-    FASTMATH,
     INLINE_OPTS,
     INV_SQRT2,
-    at,
     erfcx_h,
     erfcx_h32,
     exp_neg,
     exp_neg32,
-    float32_like,
     inv_cbrt,
 )
 
@@ -100,14 +98,14 @@ _BIT_INV_L = KERNEL_FLAG_BITS["inv_L"]
 _BIT_Z_I = KERNEL_FLAG_BITS["z_i"]
 _BIT_THRESHOLDS = KERNEL_FLAG_BITS["thresholds"]
 _BIT_OVERFLOW = KERNEL_FLAG_BITS["overflow"]
-_FLOAT32_MAX = float(np.finfo(np.float32).max)
-_FLOAT64_MAX = float(np.finfo(np.float64).max)
+_FLOAT32_MAX = FLOAT32_MAX
+_FLOAT64_MAX = FLOAT64_MAX
 
 _ALPHA_EXP_MAX = 700.0  # exp(700) ~ 1e304: alpha exponent clip, avoids overflow (physics.md 10.7)
 # |x_ft|, |x_it| are clipped here: x^2 and (x_ft - x_it)(x_ft + x_it) stay finite (no inf - inf = NaN for
 # u* -> 0); erfc is exactly 0 or 2 long before, and the clip cannot change eta_q unless the factor
 # ln(z_s/z0)/(kappa sqrt(2) f sigma-ratio) exceeds 1e150.
-_X_CLIP = 1e150
+_X_CLIP = X_CLIP
 
 
 def _log_ratio(kappa: float, z_s: float, z0: float) -> float:
@@ -392,16 +390,18 @@ def flux_point(u, il, zi, it, ft, c0, qfac, use_zi, low):  # pragma: no cover  (
     return _point(u, il, zi, it, ft, c0, qfac, use_zi, low)
 
 
-@numba.njit(parallel=True, nogil=True, cache=True, error_model="numpy", fastmath=FASTMATH)
-def _kernel_1d(u, il, zi, it, ft, c0, qfac, use_zi, eta_out, q_out, flag_out):
-    """Fused loop over flat points; il, zi, it, ft are 1-d arrays of len(u) or scalars."""
-    low = float32_like(eta_out)
-    for i in numba.prange(u.shape[0]):
-        e, q, fl = _point(np.float64(u[i]), at(il, i), at(zi, i), at(it, i), at(ft, i), c0, qfac,
-                          use_zi, low)
-        eta_out[i] = e
-        q_out[i] = q
-        flag_out[i] = fl
+@numba.njit(parallel=True, nogil=True, cache=True, error_model="numpy")
+def _kernel_1d(u, il, zi, it, ft, c0, qfac, use_zi, eta_out, q_out, flag_out):  # pragma: no cover  (compiled)
+    """Loop over flat points in chunks (:func:`titanflux.physics.eta_stages.eta_q_chunk`, bit for bit the point
+    function :func:`flux_point`), chunks in parallel; il, zi, it, ft are 1-d arrays of len(u) or scalars."""
+    npts = u.shape[0]
+    nchunks = (npts + CHUNK - 1) // CHUNK
+    for c in numba.prange(nchunks):
+        lo = c * CHUNK
+        hi = min(lo + CHUNK, npts)
+        scratch = np.empty((N_SCRATCH, CHUNK))
+        eta_q_chunk(u[lo:hi], part(il, lo, hi), part(zi, lo, hi), part(it, lo, hi), part(ft, lo, hi), c0, qfac,
+                    use_zi, eta_out[lo:hi], q_out[lo:hi], flag_out[lo:hi], scratch)  # fmt: skip
 
 
 def _as_operand(name: str, value, shape: tuple[int, ...]):
