@@ -23,7 +23,7 @@ import numpy as np
 
 from titanflux.physics.drift import KNOT_M_S, pseudo_azimuth_nb, sector_from_table_nb
 
-__all__ = ["ACC_FIELDS", "N_ACC", "accumulate", "accumulate_into", "accumulate_block", "accumulate_fryberger", "fryberger_block"]
+__all__ = ["ACC_FIELDS", "N_ACC", "accumulate", "accumulate_step", "accumulate_into", "accumulate_block", "accumulate_fryberger", "fryberger_block"]
 
 #: Accumulator fields of the compiled pass, in order; the sector totals follow them.
 ACC_FIELDS: tuple[str, ...] = (
@@ -43,54 +43,63 @@ N_ACC = len(ACC_FIELDS)
 
 
 @numba.njit(nogil=True, cache=True, error_model="numpy")
+def accumulate_step(a, e, n, u, eta, wt, it, ft, sign, count, inner, cells, qw_buf):  # pragma: no cover
+    """Add one time step of points (1-d inputs) into ``a`` (N_ACC + n_sectors, points) of its year.
+
+    Two loops over the points: a branch-free one (selects only, so it vectorises) for the fixed accumulators
+    and the threshold regimes, then the sector totals of the points that carry flux, with the pseudo-azimuth
+    lookup table of :func:`titanflux.physics.drift.sector_lookup_table` (identical to
+    :func:`titanflux.physics.drift.sector_of_components`). A sample is invalid when any of its four values is
+    not finite. ``wt`` [s] is the step's weight; ``it``, ``ft`` are per point; ``qw_buf`` is work space of at
+    least as many points. Compiled without fast-math flags: the sums are IEEE, whoever calls it (the block
+    accumulator :func:`accumulate_into`, the plugin's fused step :mod:`titanflux.physics.step_kernel`).
+    """
+    npts = e.shape[0]
+    n_sectors = a.shape[0] - N_ACC
+    for p in range(npts):
+        ev = np.float64(e[p])
+        nv = np.float64(n[p])
+        uv = np.float64(u[p])
+        hv = np.float64(eta[p])
+        total = ev + nv + uv + hv
+        valid = total - total == 0.0  # False if any value is NaN or infinite
+        wv = wt if valid else 0.0
+        ev = ev if valid else 0.0
+        nv = nv if valid else 0.0
+        hv = hv if valid else 0.0
+        qw = math.sqrt(ev * ev + nv * nv) * wv
+        qw_buf[p] = qw
+        below = uv < it[p]
+        above = uv > ft[p]
+        between = not (below or above)
+        a[0, p] += ev * wv
+        a[1, p] += nv * wv
+        a[2, p] += qw
+        a[3, p] += wv
+        a[4, p] += wv if below else 0.0
+        a[5, p] += wv if between else 0.0
+        a[6, p] += wv if above else 0.0
+        a[7, p] += hv * wv
+        a[8, p] += qw if between else 0.0
+        a[9, p] += 0.0 if valid else 1.0
+    for p in range(npts):
+        qw = qw_buf[p]
+        if qw > 0.0:
+            pa = pseudo_azimuth_nb(sign * np.float64(e[p]), sign * np.float64(n[p]))
+            a[N_ACC + sector_from_table_nb(pa, count, inner, cells, n_sectors), p] += qw
+
+
+@numba.njit(nogil=True, cache=True, error_model="numpy")
 def accumulate_into(acc, e, n, u, eta, w, yidx, it, ft, sign, count, inner, cells):  # pragma: no cover
     """Add one time block, points flattened ((ct, P) inputs), into ``acc`` (n_years, N_ACC + n_sectors, P).
 
-    Per time step two loops over the points: a branch-free one (selects only, so it vectorises) for the fixed
-    accumulators and the threshold regimes, then the sector totals of the points that carry flux, with the
-    pseudo-azimuth lookup table of :func:`titanflux.physics.drift.sector_lookup_table` (identical to
-    :func:`titanflux.physics.drift.sector_of_components`). A sample is invalid when any of its four values is
-    not finite. ``w`` [s] and ``yidx`` (the row of ``acc``) are per time step; ``it``, ``ft`` per point.
-    Each point's sums run over time in order, so adding step by step (the plugin) gives the same sums as a
-    block whose per-step contributions are added in the same order.
+    Per time step :func:`accumulate_step` into the row ``yidx[t]`` with the weight ``w[t]`` [s]; ``it``, ``ft``
+    per point. Each point's sums run over time in order, so adding step by step (the plugin) gives the same
+    sums as a block whose per-step contributions are added in the same order.
     """
-    ct, npts = e.shape
-    n_sectors = acc.shape[1] - N_ACC
-    qw_buf = np.empty(npts)
-    for t in range(ct):
-        a = acc[yidx[t]]
-        wt = w[t]
-        for p in range(npts):
-            ev = np.float64(e[t, p])
-            nv = np.float64(n[t, p])
-            uv = np.float64(u[t, p])
-            hv = np.float64(eta[t, p])
-            total = ev + nv + uv + hv
-            valid = total - total == 0.0  # False if any value is NaN or infinite
-            wv = wt if valid else 0.0
-            ev = ev if valid else 0.0
-            nv = nv if valid else 0.0
-            hv = hv if valid else 0.0
-            qw = math.sqrt(ev * ev + nv * nv) * wv
-            qw_buf[p] = qw
-            below = uv < it[p]
-            above = uv > ft[p]
-            between = not (below or above)
-            a[0, p] += ev * wv
-            a[1, p] += nv * wv
-            a[2, p] += qw
-            a[3, p] += wv
-            a[4, p] += wv if below else 0.0
-            a[5, p] += wv if between else 0.0
-            a[6, p] += wv if above else 0.0
-            a[7, p] += hv * wv
-            a[8, p] += qw if between else 0.0
-            a[9, p] += 0.0 if valid else 1.0
-        for p in range(npts):
-            qw = qw_buf[p]
-            if qw > 0.0:
-                pa = pseudo_azimuth_nb(sign * np.float64(e[t, p]), sign * np.float64(n[t, p]))
-                a[N_ACC + sector_from_table_nb(pa, count, inner, cells, n_sectors), p] += qw
+    qw_buf = np.empty(e.shape[1])
+    for t in range(e.shape[0]):
+        accumulate_step(acc[yidx[t]], e[t], n[t], u[t], eta[t], w[t], it, ft, sign, count, inner, cells, qw_buf)
 
 
 @numba.njit(nogil=True, cache=True, error_model="numpy")

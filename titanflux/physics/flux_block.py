@@ -23,9 +23,10 @@ import numpy as np
 from titanflux.core.flags import FLAG_BITS, INVALID_MASK
 from titanflux.core.validation import float_dtype_of, unmasked
 from titanflux.core.variables import CANONICAL
+from titanflux.physics.eta_stages import CHUNK
 from titanflux.physics.intermittency import flux_kernel_flagged
 
-__all__ = ["flux_block", "plausible_bounds", "inv_l_from_b_star"]
+__all__ = ["flux_block", "plausible_bounds", "inv_l_from_b_star", "finish_points", "per_point"]
 
 _BIT_WIND = FLAG_BITS["wind"]
 _BIT_THRESHOLDS = FLAG_BITS["thresholds"]
@@ -61,13 +62,15 @@ def plausible_bounds(direction: str = "wind") -> np.ndarray:
     ])  # fmt: skip
 
 
-@numba.njit(parallel=True, nogil=True, cache=True, error_model="numpy")
-def _finish_block(eta, q, flag, u, zi, east, north, c_fac, bounds, qe, qn):  # pragma: no cover  (compiled)
-    """Second pass over flat arrays after the kernel: flux-coefficient field, plausibility, direction, masking.
+@numba.njit(nogil=True, cache=True, error_model="numpy")
+def finish_points(eta, q, flag, u, zi, east, north, c_fac, bounds, qe, qn):  # pragma: no cover  (compiled)
+    """Second pass over flat points after the kernel: flux-coefficient field, plausibility, direction, masking.
 
-    Written without calls or early exits so that LLVM vectorises it (it is memory-bound, ~10 bytes moved per
-    point and array). ``c_fac`` and ``zi`` may have length 1 (one value for all points), ``zi`` length 0 (no
-    z_i); ``bounds`` is :func:`plausible_bounds`, or empty for no plausibility check.
+    Serial, over the arrays it is given (the whole block, or one chunk of it: :func:`_finish_block`, the
+    plugin's fused step :mod:`titanflux.physics.step_kernel`). Compiled without fast-math flags, so every
+    caller gets the same IEEE results. Written without calls or early exits so that LLVM vectorises it.
+    ``c_fac`` and ``zi`` may have length 1 (one value for all points), ``zi`` length 0 (no z_i); ``bounds`` is
+    :func:`plausible_bounds`, or empty for no plausibility check.
 
     The stability 1/L is not range-checked here: a large |1/L| is physical near calm (1/L = -kappa b*/u*^2
     grows without bound as u* -> 0, free convection), and 1/L enters only through sigma ~ (z_i |1/L|)^(1/3).
@@ -82,7 +85,7 @@ def _finish_block(eta, q, flag, u, zi, east, north, c_fac, bounds, qe, qn):  # p
     zi_max = bounds[_P_ZI_MAX] if check else np.inf
     comp_max = bounds[_P_COMP_MAX] if check else np.inf
     use_zi = zi.shape[0] > 0
-    for i in numba.prange(eta.shape[0]):
+    for i in range(eta.shape[0]):
         f = np.int32(flag[i])
         e = np.float64(east[i])
         nn = np.float64(north[i])
@@ -111,6 +114,23 @@ def _finish_block(eta, q, flag, u, zi, east, north, c_fac, bounds, qe, qn):  # p
         qe[i] = qq * (es * inv)
         qn[i] = qq * (ns * inv)
         flag[i] = np.uint8(f)
+
+
+@numba.njit(nogil=True, cache=True)
+def per_point(a, lo, hi):  # pragma: no cover  (compiled)
+    """``a[lo:hi]``, or ``a`` itself when it holds one value (or none) for all points."""
+    return a[lo:hi] if a.shape[0] > 1 else a
+
+
+@numba.njit(parallel=True, nogil=True, cache=True, error_model="numpy")
+def _finish_block(eta, q, flag, u, zi, east, north, c_fac, bounds, qe, qn):  # pragma: no cover  (compiled)
+    """:func:`finish_points` over the block, chunks of :data:`~titanflux.physics.eta_stages.CHUNK` points in parallel."""
+    npts = eta.shape[0]
+    for c in numba.prange((npts + CHUNK - 1) // CHUNK):
+        lo = c * CHUNK
+        hi = min(lo + CHUNK, npts)
+        finish_points(eta[lo:hi], q[lo:hi], flag[lo:hi], u[lo:hi], per_point(zi, lo, hi), east[lo:hi],
+                      north[lo:hi], per_point(c_fac, lo, hi), bounds, qe[lo:hi], qn[lo:hi])  # fmt: skip
 
 
 def _flat(name: str, value, shape, dtype) -> np.ndarray:

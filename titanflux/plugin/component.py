@@ -40,10 +40,11 @@ from titanflux.core.constants import TITAN_YEAR_S
 from titanflux.core.direction import check_convention
 from titanflux.core.flags import add_counts, flag_counts, warn_invalid
 from titanflux.environment import Environment, Titan
-from titanflux.physics.accumulate import N_ACC, accumulate_into
+from titanflux.physics.accumulate import N_ACC
 from titanflux.physics.drift import check_n_sectors, sector_lookup_table
-from titanflux.physics.flux_block import flux_block, inv_l_from_b_star, plausible_bounds
-from titanflux.physics.intermittency import check_parameters
+from titanflux.physics.flux_block import inv_l_from_b_star, plausible_bounds
+from titanflux.physics.intermittency import check_parameters, kernel_constants
+from titanflux.physics.step_kernel import step_points, step_points_parallel, step_scratch
 from titanflux.plugin.properties import (
     DIRECTION_INPUTS,
     INPUT_PROPERTIES,
@@ -57,6 +58,11 @@ __all__ = ["FluxComponent", "DEFAULT_TIME_UNITS"]
 
 #: CF units of the component's clock (the nominal epoch of docs/conventions.md, "Time").
 DEFAULT_TIME_UNITS = "seconds since 2000-01-01 00:00:00"
+
+_F64 = np.dtype(np.float64)
+_F32 = np.dtype(np.float32)
+_U8 = np.dtype(np.uint8)
+_OUTPUT_NAMES = ("eta_q", "mass_flux", "mass_flux_east", "mass_flux_north", "invalid_flag")
 
 
 def _coordinate(name: str, values, lo: float, hi: float) -> np.ndarray:
@@ -174,7 +180,8 @@ class FluxComponent:
         self.year_length, self.time_units, self.plausibility = yl, str(time_units), bool(plausibility)
         self._params = dict(rho_f=env.rho_f, g=env.g, kappa=env.kappa, z_s=env.z_s, z0=env.z0_gcm, f_omega=env.f_omega)
         check_parameters(C=1.0, **self._params)
-        self._bounds = {src: plausible_bounds(src) if self.plausibility else None for src, _, _ in DIRECTION_INPUTS}
+        self._bounds = {src: plausible_bounds(src) if self.plausibility else np.empty(0) for src, _, _ in DIRECTION_INPUTS}
+        self._wind = DIRECTION_INPUTS[0]
         self._sign = 1.0 if self.convention == "to" else -1.0
         self._table = sector_lookup_table(self.n_sectors)
         self._n_fields = N_ACC + self.n_sectors
@@ -193,38 +200,47 @@ class FluxComponent:
         self._flag_totals: dict[str, int] = {}
         self._warned = False
         self._layout: str | None = None
-        self._kernel_thresholds: tuple = ()
+        self._order = "C"
+        self._scratch = step_scratch()
 
     def _set_layout(self, layout: str) -> None:
-        """Fix the memory order of the accumulators and of the threshold operands (first step, or restore)."""
+        """Fix the memory order of the accumulators and of the per-point constants (first step, or restore).
+
+        Everything the compiled step needs that does not change from step to step is made here: the thresholds
+        and the flux-coefficient factor as one (3, points) float64 array in that memory order, the kernel's two
+        constants (:func:`~titanflux.physics.intermittency.kernel_constants`, with C folded in when it is one
+        number, as the offline block function does).
+        """
         self._layout = layout
+        self._order = "C" if layout == "C" else "F"
         th = self.thresholds
-        ops = []
-        for name in ("u_star_it", "u_star_ft", "C"):
-            v = getattr(th, name)
-            ops.append(v if isinstance(v, float) else np.ascontiguousarray(v if layout == "C" else v.T))
-        self._kernel_thresholds = tuple(ops)
-        order = "C" if layout == "C" else "F"
-        self._it_flat = th.field("u_star_it", self.shape).ravel(order=order).copy()
-        self._ft_flat = th.field("u_star_ft", self.shape).ravel(order=order).copy()
+        c_scalar = isinstance(th.C, float) or np.size(th.C) == 1
+        c_value = float(np.asarray(th.C).reshape(-1)[0]) if c_scalar else 1.0
+        self._c0, self._qfac = kernel_constants(C=c_value, **self._params)
+        c_field = np.ones(self.shape) if c_scalar else th.field("C", self.shape)
+        statics = [th.field(name, self.shape) for name in ("u_star_it", "u_star_ft")] + [c_field]
+        self._statics = np.stack([v.ravel(order=self._order) for v in statics])
+        self._it_flat = self._statics[0]
+        self._ft_flat = self._statics[1]
 
     # ------------------------------------------------------------------------------------------- inputs
     def _array(self, state: Mapping, name: str) -> np.ndarray:
         a = state[name]
+        if type(a) is np.ndarray and a.shape == self.shape and (a.dtype is _F64 or a.dtype is _F32):
+            return a  # the usual case, in a few attribute tests
         if not isinstance(a, np.ndarray) or np.ma.isMaskedArray(a):
             a = np.ma.filled(a.astype(np.float64), np.nan) if np.ma.isMaskedArray(a) else np.asarray(a)
         if a.shape != self.shape:
             raise ValueError(f"{name} has shape {a.shape}; the component's grid is (nlat, nlon) = {self.shape}")
         if a.dtype.kind != "f" or a.dtype.itemsize not in (4, 8):
             raise ValueError(f"{name} must be a float32 or float64 array, got dtype {a.dtype}")
-        return a
+        return a if a.dtype.isnative else a.astype(a.dtype.newbyteorder("="))
 
     def _in_order(self, a: np.ndarray) -> np.ndarray:
-        """``a`` as the kernel sees it: itself (C), its transpose (F), copied only if not in that order."""
+        """``a`` in the accumulators' memory order: itself when it is, else a copy (C- or Fortran-contiguous)."""
         if self._layout == "C":
             return a if a.flags.c_contiguous else np.ascontiguousarray(a)
-        t = a.T
-        return t if t.flags.c_contiguous else np.ascontiguousarray(t)
+        return a if a.flags.f_contiguous else np.asfortranarray(a)
 
     def _inputs(self, state) -> tuple:
         if not isinstance(state, Mapping):
@@ -235,23 +251,25 @@ class FluxComponent:
         u = self._array(state, "u_star")
         if self._layout is None:
             self._set_layout("F" if (u.flags.f_contiguous and not u.flags.c_contiguous) else "C")
-        stab = next((n for n in STABILITY_INPUTS if n in state), None)
+        stab = "inv_L" if "inv_L" in state else next((n for n in STABILITY_INPUTS if n in state), None)
         if stab is None:
             raise ValueError("inv_L missing from the state: give inv_L, L or b_star")
         if "z_i" not in state:
             raise ValueError("z_i (boundary-layer depth) missing from the state")
-        src = next((d for d in DIRECTION_INPUTS if d[1] in state and d[2] in state), None)
+        src = self._wind if "u_wind" in state and "v_wind" in state else None
+        if src is None:
+            src = next((d for d in DIRECTION_INPUTS if d[1] in state and d[2] in state), None)
         if src is None:
             raise ValueError("u_wind and v_wind missing from the state: the flux direction needs the wind "
                              "(or the surface stress tau_x and tau_y)")  # fmt: skip
-        raw = {name: self._array(state, name) for name in (stab, "z_i", src[1], src[2])}
+        s, zi = self._array(state, stab), self._array(state, "z_i")
+        east, north = self._array(state, src[1]), self._array(state, src[2])
         uk = self._in_order(u)
-        s = self._in_order(raw[stab])
         if stab == "L":
             s = 1.0 / np.where(s != 0, s, np.nan)  # as the offline reader: L = 0 invalid, 1/(+-inf) = 0
         elif stab == "b_star":
             s = inv_l_from_b_star(s, uk, kappa=self.env.kappa)
-        return uk, s, self._in_order(raw["z_i"]), self._in_order(raw[src[1]]), self._in_order(raw[src[2]]), src[0]
+        return uk, self._in_order(s), self._in_order(zi), self._in_order(east), self._in_order(north), src[0]
 
     @staticmethod
     def _check_dt(dt) -> float:
@@ -286,8 +304,13 @@ class FluxComponent:
         self._upper[row] = max(self._upper[row], t + half)
         return row
 
-    def step(self, state: Mapping[str, np.ndarray], dt: float = 600.0) -> dict[str, np.ndarray]:
+    def step(self, state: Mapping[str, np.ndarray], dt: float = 600.0, *, out: Mapping[str, np.ndarray] | None = None
+             ) -> dict[str, np.ndarray]:  # fmt: skip
         """Fluxes of one model step, added into the climatology (module docstring).
+
+        One compiled call (:func:`titanflux.physics.step_kernel.step_points`) does the kernel, the direction,
+        the flags and the accumulation; what is fixed for the grid (thresholds, constants, bounds, the sector
+        table, work space) was prepared at construction (and on the first step, which fixes the memory order).
 
         Parameters
         ----------
@@ -297,45 +320,75 @@ class FluxComponent:
             (nlat, nlon), C- or Fortran-ordered. Other entries are ignored.
         dt : float
             The step [s], > 0.
+        out : mapping of str to numpy.ndarray, optional
+            Arrays to write some or all of the outputs into instead of new ones (a host that reuses its buffers
+            from step to step): keys among the output names, each of shape (nlat, nlon), the output dtype
+            (u_star's float dtype; uint8 for ``invalid_flag``), writeable and contiguous in the accumulators'
+            memory order. The returned dict then holds these arrays, overwritten by every step they are passed
+            to. Without ``out`` (the default) every step returns new arrays.
 
         Returns
         -------
         dict of numpy.ndarray
             ``eta_q`` [-], ``mass_flux``, ``mass_flux_east``, ``mass_flux_north`` [kg m-1 s-1] (float dtype of
             u_star; NaN at flagged points) and ``invalid_flag`` (uint8), shaped (nlat, nlon), in the memory
-            order of the accumulators; new arrays every step.
+            order of the accumulators; new arrays every step (unless given in ``out``).
 
         Raises
         ------
         ValueError
-            A missing input, a wrong shape or dtype, ``dt`` <= 0 or not finite (nothing is accumulated then).
+            A missing input, a wrong shape or dtype, ``dt`` <= 0 or not finite, an unusable ``out`` array
+            (nothing is accumulated then).
         """
-        d = self._check_dt(dt)
-        prev = numba.get_num_threads() if self._threads is not None else None
-        if prev is not None and prev != self._threads:
-            numba.set_num_threads(self._threads)
-        try:
-            out = self._step(state, d)
-        finally:
-            if prev is not None and prev != self._threads:
-                numba.set_num_threads(prev)
-        return out if self._layout == "C" else {k: v.T for k, v in out.items()}
-
-    def _step(self, state, d: float) -> dict[str, np.ndarray]:
+        d = dt if (type(dt) is float and 0.0 < dt < math.inf) else self._check_dt(dt)
         u, il, zi, east, north, src = self._inputs(state)
-        it, ft, c = self._kernel_thresholds
-        eta, q, qe, qn, flag = flux_block(u, il, zi, east, north, it, ft, c, plausible=self._bounds[src],
-                                          **self._params)  # fmt: skip
-        self._w[0] = d
-        self._yrow[0] = self._row(self.time, d)
-        n = self._npts
-        accumulate_into(self._acc, qe.reshape(1, n), qn.reshape(1, n), u.reshape(1, n), eta.reshape(1, n),
-                        self._w, self._yrow, self._it_flat, self._ft_flat, self._sign, *self._table)  # fmt: skip
-        if flag.any():
+        dtype = u.dtype
+        zi_f = zi if zi.dtype is dtype else zi.astype(dtype)  # the second pass reads z_i and the wind in u*'s dtype
+        east = east if east.dtype is dtype else east.astype(dtype)
+        north = north if north.dtype is dtype else north.astype(dtype)
+        eta, q, qe, qn, flag = self._outputs(dtype, out)
+        row = self._row(self.time, d)
+        args = (u, il, zi, zi_f, east, north, self._statics, self._c0, self._qfac, self._bounds[src], self._acc, row,
+                d, self._sign, *self._table, eta, q, qe, qn, flag)  # fmt: skip
+        if self._threads == 1:
+            nflag = step_points(*args, self._scratch)
+        else:
+            nflag = self._parallel(args)
+        if nflag:
             self._count_flags(flag)
         self.time += d
         self.n_steps += 1
         return {"eta_q": eta, "mass_flux": q, "mass_flux_east": qe, "mass_flux_north": qn, "invalid_flag": flag}
+
+    def _parallel(self, args) -> int:
+        """The step's chunks on numba threads (``threads`` None or > 1); the thread count is restored after."""
+        prev = numba.get_num_threads()
+        want = prev if self._threads is None else self._threads
+        if want != prev:
+            numba.set_num_threads(want)
+        try:
+            return step_points_parallel(*args)
+        finally:
+            if want != prev:
+                numba.set_num_threads(prev)
+
+    def _outputs(self, dtype, out) -> list[np.ndarray]:
+        """The five output arrays: new ones, or those of ``out`` (checked before anything is accumulated)."""
+        shape, order = self.shape, self._order
+        arrays = [None if out is None else out.get(name) for name in _OUTPUT_NAMES]
+        for k, name in enumerate(_OUTPUT_NAMES):
+            want = _U8 if k == 4 else dtype
+            a = arrays[k]
+            if a is None:
+                arrays[k] = np.empty(shape, want, order=order)
+                continue
+            contiguous = a.flags.c_contiguous if order == "C" else a.flags.f_contiguous
+            if not (type(a) is np.ndarray and a.shape == shape and a.dtype == want and contiguous
+                    and a.flags.writeable):  # fmt: skip
+                raise ValueError(f"out[{name!r}] must be a writeable {order}-contiguous {want} array of shape {shape}")
+        if out is not None and len({id(a) for a in arrays}) < len(arrays):
+            raise ValueError("out: each output needs its own array")
+        return arrays
 
     def __call__(self, state: Mapping[str, np.ndarray], dt: float = 600.0) -> dict[str, np.ndarray]:
         """Same as :meth:`step`."""
