@@ -8,7 +8,17 @@ Prints, measured side by side in one run (timings on a shared machine are noisy;
 * ``titanflux_step`` through the Fortran binding [us] (a Fortran program built against the CFFI-embedded
   library, timing the same number of steps with ``system_clock``), when gfortran and cffi are present;
 * what the plugin adds to a host process: import time and resident memory of ``import titanflux.plugin`` and
-  of the first step (JIT cache load), over a bare ``import numpy``.
+  of the first step (JIT cache load), over a bare ``import numpy``;
+* where the step's time goes, in ns per grid point: the staged kernel (:mod:`titanflux.physics.eta_stages`),
+  the second pass (:func:`titanflux.physics.flux_block.finish_points`), the accumulation
+  (:func:`titanflux.physics.accumulate.accumulate_step`), the whole compiled call
+  (:func:`titanflux.physics.step_kernel.step_points`) and the Python around it;
+* a second, realistic case, labelled as such: 24 hourly steps of the synthetic TAM-like Titan fields
+  (:func:`titanflux.synthetic.tam_like_dataset`, about two thirds of the points below the impact threshold),
+  float64, stability given as 1/L (from b*).
+
+Timings are the median of repeated blocks; the breakdown uses the minimum (the least disturbed block), so its
+parts need not add up to the medians exactly.
 
 Targets (issue 11): step <= 50 us from Python, <= 100 us through Fortran.
 
@@ -115,12 +125,8 @@ def python_timings(n: int) -> dict[str, float]:
     from titanflux.physics.intermittency import flux_kernel_flagged
     from titanflux.plugin import FluxComponent
 
-    rng = np.random.default_rng(0)
-    lat = -90 + (np.arange(NLAT) + 0.5) * 180 / NLAT
-    lon = (np.arange(NLON) + 0.5) * 360 / NLON
-    st = {"u_star": rng.gamma(4.0, 0.02, (NLAT, NLON)), "inv_L": rng.normal(0, 0.01, (NLAT, NLON)),
-          "z_i": rng.uniform(300, 3000, (NLAT, NLON)), "u_wind": rng.normal(0, 1, (NLAT, NLON)),
-          "v_wind": rng.normal(0, 1, (NLAT, NLON))}  # fmt: skip
+    lat, lon = _grid()
+    st = _fields()
     comp = FluxComponent(lat, lon)
     th = comp.thresholds
     p = dict(comp._params)
@@ -136,6 +142,109 @@ def python_timings(n: int) -> dict[str, float]:
         numba.set_num_threads(prev)
     step_default = _median_us(lambda: comp.step(st, 600.0), n)  # the component sets its own thread count
     return {"kernel_us": kernel, "block_us": block, "step_us": step, "step_component_threads_us": step_default}
+
+
+def _min_us(func, n: int, blocks: int = 15) -> float:
+    func()
+    best = np.inf
+    for _ in range(blocks):
+        t = time.perf_counter()
+        for _ in range(n):
+            func()
+        best = min(best, (time.perf_counter() - t) / n * 1e6)
+    return float(best)
+
+
+def breakdown(n: int) -> dict[str, float]:
+    """Minimum time [us] of each compiled part of a step on the benchmark arrays, and of the whole step."""
+    import numba
+
+    from titanflux.physics.accumulate import accumulate_step
+    from titanflux.physics.eta_stages import CHUNK, N_SCRATCH, eta_q_chunk
+    from titanflux.physics.flux_block import finish_points
+    from titanflux.physics.step_kernel import step_points, step_scratch
+    from titanflux.plugin import FluxComponent
+
+    @numba.njit(cache=False)
+    def kernel(u, il, zi, it, ft, c0, qfac, eta, q, flag, scratch):  # the plugin's serial loop over chunks
+        for lo in range(0, u.shape[0], CHUNK):
+            hi = min(lo + CHUNK, u.shape[0])
+            eta_q_chunk(u[lo:hi], il[lo:hi], zi[lo:hi], it[lo:hi], ft[lo:hi], c0, qfac, True, eta[lo:hi], q[lo:hi],
+                        flag[lo:hi], scratch)  # fmt: skip
+
+    st = _fields()
+    comp = FluxComponent(*_grid())
+    comp.step(st, 600.0)
+    flat = {k: v.reshape(-1) for k, v in st.items()}
+    npts = NLAT * NLON
+    statics = comp._statics
+    eta, q, qe, qn = (np.empty(npts) for _ in range(4))
+    flag = np.empty(npts, dtype=np.uint8)
+    scratch = np.empty((N_SCRATCH, CHUNK))
+    kargs = (flat["u_star"], flat["inv_L"], flat["z_i"], statics[0], statics[1], comp._c0, comp._qfac, eta, q, flag,
+             scratch)  # fmt: skip
+    kernel(*kargs)
+    e0, q0, f0 = eta.copy(), q.copy(), flag.copy()
+    work = np.empty((2, npts))
+
+    def finish():
+        eta[:], q[:], flag[:] = e0, q0, f0
+        finish_points(eta, q, flag, flat["u_star"], flat["z_i"], flat["u_wind"], flat["v_wind"], statics[2],
+                      comp._bounds["wind"], qe, qn, work)  # fmt: skip
+
+    copies = _min_us(lambda: (eta.__setitem__(slice(None), e0), q.__setitem__(slice(None), q0),
+                              flag.__setitem__(slice(None), f0)), n)  # fmt: skip
+    acc = np.zeros_like(comp._acc[0])
+    awork = np.empty(3 * npts)
+    outs = [np.empty((NLAT, NLON)) for _ in range(4)] + [np.empty((NLAT, NLON), dtype=np.uint8)]
+    sargs = (st["u_star"], st["inv_L"], st["z_i"], st["z_i"], st["u_wind"], st["v_wind"], statics, comp._c0,
+             comp._qfac, comp._bounds["wind"], comp._acc, 0, 600.0, 1.0, *comp._table, *outs, step_scratch(npts))
+    return {
+        "kernel_us": _min_us(lambda: kernel(*kargs), n),
+        "finish_us": max(_min_us(finish, n) - copies, 0.0),
+        "accumulate_us": _min_us(lambda: accumulate_step(acc, qe, qn, flat["u_star"], eta, 600.0, statics[0],
+                                                         statics[1], 1.0, *comp._table, awork), n),  # fmt: skip
+        "step_points_us": _min_us(lambda: step_points(*sargs), n),
+        "step_us": _min_us(lambda: comp.step(st, 600.0), n),
+    }
+
+
+def realistic_timing(n: int) -> dict[str, float]:
+    """FluxComponent.step on 24 hourly steps of the synthetic TAM-like Titan fields (median [us] per step)."""
+    import warnings
+
+    from titanflux.physics.flux_block import inv_l_from_b_star
+    from titanflux.plugin import FluxComponent
+    from titanflux.synthetic import tam_like_dataset
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        ds = tam_like_dataset(nlon=NLON, nlat=NLAT, interval_s=3600.0, duration_s=24 * 3600.0, seed=3).load()
+    comp = FluxComponent(ds["lat"].values, ds["lon"].values)
+    steps = []
+    for k in range(ds.sizes["time"]):
+        u = ds["u_star"].values[k].astype(np.float64)
+        steps.append({"u_star": u, "inv_L": inv_l_from_b_star(ds["b_star"].values[k].astype(np.float64), u, kappa=0.4),
+                      "z_i": ds["z_pbl"].values[k].astype(np.float64), "u_wind": ds["u_ref"].values[k].astype(np.float64),
+                      "v_wind": ds["v_ref"].values[k].astype(np.float64)})  # fmt: skip
+    below = float(np.mean([np.mean(s["u_star"] < comp.thresholds.u_star_it) for s in steps]))
+    it = iter(range(10**12))
+
+    def one():
+        comp.step(steps[next(it) % len(steps)], 600.0)
+
+    return {"step_us": _median_us(one, n), "below_impact": below}
+
+
+def _grid():
+    return -90 + (np.arange(NLAT) + 0.5) * 180 / NLAT, (np.arange(NLON) + 0.5) * 360 / NLON
+
+
+def _fields() -> dict[str, np.ndarray]:
+    rng = np.random.default_rng(0)
+    return {"u_star": rng.gamma(4.0, 0.02, (NLAT, NLON)), "inv_L": rng.normal(0, 0.01, (NLAT, NLON)),
+            "z_i": rng.uniform(300, 3000, (NLAT, NLON)), "u_wind": rng.normal(0, 1, (NLAT, NLON)),
+            "v_wind": rng.normal(0, 1, (NLAT, NLON))}  # fmt: skip
 
 
 def fortran_timing(n: int) -> float | None:
@@ -183,6 +292,19 @@ def main() -> None:
             print(f"titanflux_step (Fortran)        : {f:9.1f} us   (target <= 100 us)")
             print(f"  ratio Fortran / Python step   : {f / py['step_us']:9.2f}")
             print(f"  ratio Fortran / bare kernel   : {f / py['kernel_us']:9.2f}")
+    b = breakdown(max(a.steps // 10, 20))
+    per = 1e3 / (NLAT * NLON)
+    print("where a step's time goes (minimum of blocks, ns per grid point; all points valid, 93 % above u*it):")
+    print(f"  staged kernel eta_q + Q       : {b['kernel_us'] * per:9.1f} ns/pt  ({b['kernel_us']:.1f} us)")
+    print(f"  second pass (direction, flags): {b['finish_us'] * per:9.1f} ns/pt  ({b['finish_us']:.1f} us)")
+    print(f"  accumulation (one step)       : {b['accumulate_us'] * per:9.1f} ns/pt  ({b['accumulate_us']:.1f} us)")
+    print(f"  compiled call step_points     : {b['step_points_us'] * per:9.1f} ns/pt  ({b['step_points_us']:.1f} us)")
+    print(f"  Python around it (step - call): {(b['step_us'] - b['step_points_us']) * per:9.1f} ns/pt  "
+          f"({b['step_us'] - b['step_points_us']:.1f} us; whole step {b['step_us']:.1f} us)")
+    r = realistic_timing(a.steps)
+    print(f"realistic case, synthetic TAM-like Titan fields ({100 * r['below_impact']:.0f} % of points below u*it):")
+    print(f"  FluxComponent.step (Python)   : {r['step_us']:9.1f} us   (target <= 50 us)")
+    print(f"  ratio realistic / test fields : {r['step_us'] / py['step_us']:9.2f}")
     h = host_costs()
     p = h["plugin"]
     print(f"import titanflux.plugin         : {p['plugin_import_s']:9.3f} s  (numpy alone {h['bare']['numpy_import_s']:.3f} s)")

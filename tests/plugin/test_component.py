@@ -195,3 +195,34 @@ def test_step_path_imports_no_xarray_dask_matplotlib_netcdf4():
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, res.stderr[-2000:]
     assert res.stdout.strip().splitlines()[-1] == "[]"
+
+
+def test_out_buffers_are_filled_and_returned_and_checked_before_accumulating():
+    steps = series(3, seed=9)
+    fresh, reuse = FluxComponent(LAT, LON), FluxComponent(LAT, LON)
+    bufs = {"eta_q": np.empty((NLAT, NLON)), "mass_flux_east": np.empty((NLAT, NLON)),
+            "invalid_flag": np.empty((NLAT, NLON), dtype=np.uint8)}  # fmt: skip
+    for st in steps:
+        a = fresh.step(st, 600.0)
+        b = reuse.step(st, 600.0, out=bufs)
+        for k in a:
+            np.testing.assert_array_equal(a[k], b[k])
+        assert all(b[k] is v for k, v in bufs.items())  # written in place
+    np.testing.assert_array_equal(fresh.accumulators()[1], reuse.accumulators()[1])
+    assert not np.shares_memory(fresh.step(steps[0], 600.0)["eta_q"], fresh.step(steps[1], 600.0)["eta_q"])
+    n = reuse.n_steps
+    for bad in ({"eta_q": np.empty((NLAT, NLON), dtype=np.float32)}, {"mass_flux": np.empty((NLON, NLAT))},
+                {"eta_q": bufs["eta_q"], "mass_flux": bufs["eta_q"]}):  # fmt: skip
+        with pytest.raises(ValueError, match="out"):
+            reuse.step(steps[0], 600.0, out=bad)
+    assert reuse.n_steps == n
+
+
+def test_parallel_step_gives_the_serial_numbers():
+    steps = series(6, seed=10)
+    serial, parallel = FluxComponent(LAT, LON, threads=1), FluxComponent(LAT, LON, threads=2)
+    for st in steps:
+        a, b = serial.step(st, 600.0), parallel.step(st, 600.0)
+        for k in a:
+            np.testing.assert_array_equal(a[k], b[k])
+    np.testing.assert_array_equal(serial.accumulators()[1], parallel.accumulators()[1])

@@ -42,51 +42,111 @@ ACC_FIELDS: tuple[str, ...] = (
 N_ACC = len(ACC_FIELDS)
 
 
-@numba.njit(nogil=True, cache=True, error_model="numpy")
-def accumulate_step(a, e, n, u, eta, wt, it, ft, sign, count, inner, cells, qw_buf):  # pragma: no cover
-    """Add one time step of points (1-d inputs) into ``a`` (N_ACC + n_sectors, points) of its year.
+_OPTS = dict(nogil=True, cache=True, error_model="numpy")
 
-    Two loops over the points: a branch-free one (selects only, so it vectorises) for the fixed accumulators
-    and the threshold regimes, then the sector totals of the points that carry flux, with the pseudo-azimuth
-    lookup table of :func:`titanflux.physics.drift.sector_lookup_table` (identical to
-    :func:`titanflux.physics.drift.sector_of_components`). A sample is invalid when any of its four values is
-    not finite. ``wt`` [s] is the step's weight; ``it``, ``ft`` are per point; ``qw_buf`` is work space of at
-    least as many points. Compiled without fast-math flags: the sums are IEEE, whoever calls it (the block
-    accumulator :func:`accumulate_into`, the plugin's fused step :mod:`titanflux.physics.step_kernel`).
-    """
-    npts = e.shape[0]
-    n_sectors = a.shape[0] - N_ACC
-    for p in range(npts):
+
+@numba.njit(**_OPTS)
+def _valid_and_flux(e, n, u, eta, wt, valid, qw_buf):  # pragma: no cover  (compiled)
+    """A sample is valid when its four values are finite; |Q| w [kg m-1] of the valid ones (0 otherwise)."""
+    for p in range(e.shape[0]):
         ev = np.float64(e[p])
         nv = np.float64(n[p])
+        total = ev + nv + np.float64(u[p]) + np.float64(eta[p])
+        ok = total - total == 0.0  # False if any value is NaN or infinite
+        wv = wt if ok else 0.0
+        ev = ev if ok else 0.0
+        nv = nv if ok else 0.0
+        qw_buf[p] = math.sqrt(ev * ev + nv * nv) * wv
+        valid[p] = 1 if ok else 0
+
+
+@numba.njit(**_OPTS)
+def _add_weighted(r0, r1, x, y, valid, wt):  # pragma: no cover  (compiled)
+    """r0 += x w, r1 += y w over the valid samples (the vector transport)."""
+    for p in range(x.shape[0]):
+        ok = valid[p] != 0
+        wv = wt if ok else 0.0
+        r0[p] += (np.float64(x[p]) if ok else 0.0) * wv
+        r1[p] += (np.float64(y[p]) if ok else 0.0) * wv
+
+
+@numba.njit(**_OPTS)
+def _add_one(r, x, valid, wt):  # pragma: no cover  (compiled)
+    """r += x w over the valid samples (the eta_q integral)."""
+    for p in range(x.shape[0]):
+        ok = valid[p] != 0
+        r[p] += (np.float64(x[p]) if ok else 0.0) * (wt if ok else 0.0)
+
+
+@numba.njit(**_OPTS)
+def _add_regimes(r3, r4, r5, r6, r8, u, it, ft, valid, qw_buf, wt):  # pragma: no cover  (compiled)
+    """Valid duration, durations below / between / above the thresholds, intermittent-regime transport."""
+    for p in range(u.shape[0]):
+        wv = wt if valid[p] != 0 else 0.0
         uv = np.float64(u[p])
-        hv = np.float64(eta[p])
-        total = ev + nv + uv + hv
-        valid = total - total == 0.0  # False if any value is NaN or infinite
-        wv = wt if valid else 0.0
-        ev = ev if valid else 0.0
-        nv = nv if valid else 0.0
-        hv = hv if valid else 0.0
-        qw = math.sqrt(ev * ev + nv * nv) * wv
-        qw_buf[p] = qw
         below = uv < it[p]
         above = uv > ft[p]
         between = not (below or above)
-        a[0, p] += ev * wv
-        a[1, p] += nv * wv
-        a[2, p] += qw
-        a[3, p] += wv
-        a[4, p] += wv if below else 0.0
-        a[5, p] += wv if between else 0.0
-        a[6, p] += wv if above else 0.0
-        a[7, p] += hv * wv
-        a[8, p] += qw if between else 0.0
-        a[9, p] += 0.0 if valid else 1.0
-    for p in range(npts):
+        r3[p] += wv
+        r4[p] += wv if below else 0.0
+        r5[p] += wv if between else 0.0
+        r6[p] += wv if above else 0.0
+        r8[p] += qw_buf[p] if between else 0.0
+
+
+@numba.njit(**_OPTS)
+def _add_totals(r2, r9, valid, qw_buf):  # pragma: no cover  (compiled)
+    """Drift potential (sum of |Q| w) and the invalid-sample count."""
+    for p in range(qw_buf.shape[0]):
+        r2[p] += qw_buf[p]
+        r9[p] += 0.0 if valid[p] != 0 else 1.0
+
+
+@numba.njit(**_OPTS)
+def _sectors(e, n, sign, count, inner, cells, n_sectors, k_buf):  # pragma: no cover  (compiled)
+    """The direction sector of every point (used only where there is flux), without data-dependent branches."""
+    for p in range(e.shape[0]):
+        pa = pseudo_azimuth_nb(sign * np.float64(e[p]), sign * np.float64(n[p]))
+        pa = pa if pa == pa else 0.0  # NaN components (no flux there): any cell will do
+        k_buf[p] = sector_from_table_nb(pa, count, inner, cells, n_sectors)
+
+
+@numba.njit(**_OPTS)
+def _add_sectors(a, k_buf, qw_buf):  # pragma: no cover  (compiled)
+    """Transported mass in each direction sector, for the points that carry flux."""
+    for p in range(qw_buf.shape[0]):
         qw = qw_buf[p]
         if qw > 0.0:
-            pa = pseudo_azimuth_nb(sign * np.float64(e[p]), sign * np.float64(n[p]))
-            a[N_ACC + sector_from_table_nb(pa, count, inner, cells, n_sectors), p] += qw
+            a[N_ACC + k_buf[p], p] += qw
+
+
+@numba.njit(**_OPTS)
+def accumulate_step(a, e, n, u, eta, wt, it, ft, sign, count, inner, cells, work):  # pragma: no cover
+    """Add one time step of points (1-d inputs) into ``a`` (N_ACC + n_sectors, points) of its year.
+
+    A sample is invalid when any of its four values is not finite; it then adds only to ``invalid_count``.
+    The fields are added in short passes of one to five accumulator rows each (so that each pass vectorises:
+    a single loop writing ten rows of one array does not), then the sector totals of the points that carry flux,
+    with the pseudo-azimuth lookup table of :func:`titanflux.physics.drift.sector_lookup_table` (identical to
+    :func:`titanflux.physics.drift.sector_of_components`). Every (field, point) gets the same one addition as in
+    a single loop, so the sums do not depend on how the passes are cut. ``wt`` [s] is the step's weight; ``it``,
+    ``ft`` are per point; ``work`` is float64 work space of at least 3 x points. Compiled without fast-math
+    flags: the sums are IEEE, whoever calls it (the block accumulator :func:`accumulate_into`, the plugin's
+    fused step :mod:`titanflux.physics.step_kernel`).
+    """
+    npts = e.shape[0]
+    if work.shape[0] < 3 * npts:
+        raise ValueError("accumulate_step: work must hold 3 x points float64")
+    qw_buf = work[:npts]
+    valid = work[npts : 2 * npts].view(np.uint8)[:npts]
+    k_buf = work[2 * npts : 3 * npts].view(np.int64)
+    _valid_and_flux(e, n, u, eta, wt, valid, qw_buf)
+    _add_weighted(a[0], a[1], e, n, valid, wt)
+    _add_totals(a[2], a[9], valid, qw_buf)
+    _add_regimes(a[3], a[4], a[5], a[6], a[8], u, it, ft, valid, qw_buf, wt)
+    _add_one(a[7], eta, valid, wt)
+    _sectors(e, n, sign, count, inner, cells, a.shape[0] - N_ACC, k_buf)
+    _add_sectors(a, k_buf, qw_buf)
 
 
 @numba.njit(nogil=True, cache=True, error_model="numpy")
@@ -97,9 +157,9 @@ def accumulate_into(acc, e, n, u, eta, w, yidx, it, ft, sign, count, inner, cell
     per point. Each point's sums run over time in order, so adding step by step (the plugin) gives the same
     sums as a block whose per-step contributions are added in the same order.
     """
-    qw_buf = np.empty(e.shape[1])
+    work = np.empty(3 * e.shape[1])
     for t in range(e.shape[0]):
-        accumulate_step(acc[yidx[t]], e[t], n[t], u[t], eta[t], w[t], it, ft, sign, count, inner, cells, qw_buf)
+        accumulate_step(acc[yidx[t]], e[t], n[t], u[t], eta[t], w[t], it, ft, sign, count, inner, cells, work)
 
 
 @numba.njit(nogil=True, cache=True, error_model="numpy")

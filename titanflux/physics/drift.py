@@ -167,9 +167,9 @@ def pseudo_azimuth_nb(x: float, y: float) -> float:
     ay = abs(y)
     s = ax + ay
     r = ax / s if s > 0.0 else 0.0
-    if x >= 0.0:
-        return r if y > 0.0 else 2.0 - r
-    return 2.0 + r if y < 0.0 else 4.0 - r
+    east_half = r if y > 0.0 else 2.0 - r  # selects, no branches: the directions of a field are random
+    west_half = 2.0 + r if y < 0.0 else 4.0 - r
+    return east_half if x >= 0.0 else west_half
 
 
 @numba.vectorize(["float64(float64, float64)"], cache=True)

@@ -24,6 +24,7 @@ from titanflux.core.flags import FLAG_BITS, INVALID_MASK
 from titanflux.core.validation import float_dtype_of, unmasked
 from titanflux.core.variables import CANONICAL
 from titanflux.physics.eta_stages import CHUNK
+from titanflux.physics.fastmath import at
 from titanflux.physics.intermittency import flux_kernel_flagged
 
 __all__ = ["flux_block", "plausible_bounds", "inv_l_from_b_star", "finish_points", "per_point"]
@@ -62,58 +63,111 @@ def plausible_bounds(direction: str = "wind") -> np.ndarray:
     ])  # fmt: skip
 
 
-@numba.njit(nogil=True, cache=True, error_model="numpy")
-def finish_points(eta, q, flag, u, zi, east, north, c_fac, bounds, qe, qn):  # pragma: no cover  (compiled)
-    """Second pass over flat points after the kernel: flux-coefficient field, plausibility, direction, masking.
+_OPTS = dict(nogil=True, cache=True, error_model="numpy")
 
-    Serial, over the arrays it is given (the whole block, or one chunk of it: :func:`_finish_block`, the
-    plugin's fused step :mod:`titanflux.physics.step_kernel`). Compiled without fast-math flags, so every
-    caller gets the same IEEE results. Written without calls or early exits so that LLVM vectorises it.
-    ``c_fac`` and ``zi`` may have length 1 (one value for all points), ``zi`` length 0 (no z_i); ``bounds`` is
-    :func:`plausible_bounds`, or empty for no plausibility check.
 
-    The stability 1/L is not range-checked here: a large |1/L| is physical near calm (1/L = -kappa b*/u*^2
-    grows without bound as u* -> 0, free convection), and 1/L enters only through sigma ~ (z_i |1/L|)^(1/3).
-    The reader's first-step check (:func:`~titanflux.fields.check_plausible`) still screens L, 1/L and b* for
-    unit errors.
-    """
-    s_c = 1 if c_fac.shape[0] > 1 else 0
-    s_zi = 1 if zi.shape[0] > 1 else 0
+@numba.njit(**_OPTS)
+def _finish_flags(flag, east, north, c_fac, u, zi, bounds):  # pragma: no cover  (compiled)
+    """Wind, flux-coefficient and plausibility bits; ``c_fac`` and ``zi`` are arrays or one value for all."""
     check = bounds.shape[0] == 5
     u_max = bounds[_P_U_MAX] if check else np.inf
     zi_min = bounds[_P_ZI_MIN] if check else -np.inf
     zi_max = bounds[_P_ZI_MAX] if check else np.inf
     comp_max = bounds[_P_COMP_MAX] if check else np.inf
-    use_zi = zi.shape[0] > 0
-    for i in range(eta.shape[0]):
+    for i in range(flag.shape[0]):
         f = np.int32(flag[i])
         e = np.float64(east[i])
         nn = np.float64(north[i])
-        c = c_fac[i * s_c]
+        c = at(c_fac, i)
         s2 = e * e + nn * nn
         f |= np.int32(0 if s2 < np.inf else _BIT_WIND)  # NaN/infinite components (or |wind| > 1e154)
         f |= np.int32(0 if (c > 0.0 and c < np.inf) else _BIT_THRESHOLDS)  # invalid flux coefficient
         # valid but outside the plausible ranges (NaN, infinite, negative u* or z_i <= 0 have their own bits)
         uu = np.float64(u[i])
-        zz = np.float64(zi[i * s_zi]) if use_zi else 0.5 * (zi_min + zi_max)
+        zz = at(zi, i)
         odd = (u_max < uu < np.inf) or (0.0 < zz < zi_min) or (zi_max < zz < np.inf)
         odd = odd or (comp_max < abs(e) < np.inf) or (comp_max < abs(nn) < np.inf)
         f |= np.int32(_BIT_IMPLAUSIBLE if odd else 0)
-        bad = (f & _MASK) != 0
-        # unit vector from components scaled by their larger magnitude, so that tiny winds (whose squares
-        # underflow) keep their direction; calm (both zero) gives a zero vector, never NaN
+        flag[i] = np.uint8(f)
+
+
+@numba.njit(**_OPTS)
+def _unit_vectors(east, north, ux, uy):  # pragma: no cover  (compiled)
+    """The unit vector of (east, north); calm (both zero) gives a zero vector, never NaN."""
+    for i in range(east.shape[0]):
+        e = np.float64(east[i])
+        nn = np.float64(north[i])
+        # components scaled by their larger magnitude, so that tiny winds (whose squares underflow) keep their
+        # direction
         m = max(abs(e), abs(nn))
         mm = m if m > 0.0 else 1.0  # (a division, not a reciprocal: 1/m overflows for subnormal m)
         es = e / mm
         ns = nn / mm
         s2s = es * es + ns * ns
         inv = 1.0 / math.sqrt(s2s) if s2s > 0.0 else 0.0
-        qq = np.nan if bad else np.float64(q[i]) * c
+        ux[i] = es * inv
+        uy[i] = ns * inv
+
+
+@numba.njit(**_OPTS)
+def _mask(eta, q, flag, c_fac):  # pragma: no cover  (compiled)
+    """NaN at the invalid points; |Q| times the flux-coefficient factor elsewhere."""
+    for i in range(eta.shape[0]):
+        bad = (np.int32(flag[i]) & _MASK) != 0
         eta[i] = np.nan if bad else eta[i]
-        q[i] = qq
-        qe[i] = qq * (es * inv)
-        qn[i] = qq * (ns * inv)
-        flag[i] = np.uint8(f)
+        q[i] = np.nan if bad else np.float64(q[i]) * at(c_fac, i)
+
+
+@numba.njit(**_OPTS)
+def _components(q, flag, c_fac, ux, uy, qe, qn):  # pragma: no cover  (compiled)
+    """The flux components (before :func:`_mask`: from the float64 product, not from the stored |Q|)."""
+    for i in range(q.shape[0]):
+        bad = (np.int32(flag[i]) & _MASK) != 0
+        qq = np.nan if bad else np.float64(q[i]) * at(c_fac, i)
+        qe[i] = qq * ux[i]
+        qn[i] = qq * uy[i]
+
+
+@numba.njit(**_OPTS)
+def finish_points(eta, q, flag, u, zi, east, north, c_fac, bounds, qe, qn, work):  # pragma: no cover  (compiled)
+    """Second pass over flat points after the kernel: flux-coefficient field, plausibility, direction, masking.
+
+    Serial, over the arrays it is given (the whole block, or one chunk of it: :func:`_finish_block`, the
+    plugin's fused step :mod:`titanflux.physics.step_kernel`), in four short loops that each vectorise.
+    Compiled without fast-math flags, so every caller gets the same IEEE results. ``c_fac`` and ``zi`` may have
+    length 1 (one value for all points), ``zi`` length 0 (no z_i); ``bounds`` is :func:`plausible_bounds`, or
+    empty for no plausibility check; ``work`` is float64 (2, >= points).
+
+    The stability 1/L is not range-checked here: a large |1/L| is physical near calm (1/L = -kappa b*/u*^2
+    grows without bound as u* -> 0, free convection), and 1/L enters only through sigma ~ (z_i |1/L|)^(1/3).
+    The reader's first-step check (:func:`~titanflux.fields.check_plausible`) still screens L, 1/L and b* for
+    unit errors.
+    """
+    npts = eta.shape[0]
+    if zi.shape[0] == 0:  # no z_i: a value inside the plausible range (NaN without bounds: never odd)
+        zmid = 0.5 * (bounds[_P_ZI_MIN] + bounds[_P_ZI_MAX]) if bounds.shape[0] == 5 else np.nan
+        if c_fac.shape[0] == 1:
+            _finish_flags(flag, east, north, c_fac[0], u, zmid, bounds)
+        else:
+            _finish_flags(flag, east, north, c_fac, u, zmid, bounds)
+    elif zi.shape[0] == 1:
+        if c_fac.shape[0] == 1:
+            _finish_flags(flag, east, north, c_fac[0], u, np.float64(zi[0]), bounds)
+        else:
+            _finish_flags(flag, east, north, c_fac, u, np.float64(zi[0]), bounds)
+    elif c_fac.shape[0] == 1:
+        _finish_flags(flag, east, north, c_fac[0], u, zi, bounds)
+    else:
+        _finish_flags(flag, east, north, c_fac, u, zi, bounds)
+    ux = work[0, :npts]
+    uy = work[1, :npts]
+    _unit_vectors(east, north, ux, uy)
+    if c_fac.shape[0] == 1:
+        _components(q, flag, c_fac[0], ux, uy, qe, qn)
+        _mask(eta, q, flag, c_fac[0])
+    else:
+        _components(q, flag, c_fac, ux, uy, qe, qn)
+        _mask(eta, q, flag, c_fac)
 
 
 @numba.njit(nogil=True, cache=True)
@@ -129,8 +183,9 @@ def _finish_block(eta, q, flag, u, zi, east, north, c_fac, bounds, qe, qn):  # p
     for c in numba.prange((npts + CHUNK - 1) // CHUNK):
         lo = c * CHUNK
         hi = min(lo + CHUNK, npts)
+        work = np.empty((2, CHUNK))
         finish_points(eta[lo:hi], q[lo:hi], flag[lo:hi], u[lo:hi], per_point(zi, lo, hi), east[lo:hi],
-                      north[lo:hi], per_point(c_fac, lo, hi), bounds, qe[lo:hi], qn[lo:hi])  # fmt: skip
+                      north[lo:hi], per_point(c_fac, lo, hi), bounds, qe[lo:hi], qn[lo:hi], work)  # fmt: skip
 
 
 def _flat(name: str, value, shape, dtype) -> np.ndarray:

@@ -33,9 +33,9 @@ from titanflux.physics.flux_block import finish_points
 __all__ = ["step_points", "step_points_parallel", "step_scratch", "flat"]
 
 
-def step_scratch() -> np.ndarray:
-    """Work space of :func:`step_points`: ``(N_SCRATCH + 1, CHUNK)`` float64 (reusable from step to step)."""
-    return np.empty((N_SCRATCH + 1, CHUNK))
+def step_scratch(npts: int) -> np.ndarray:
+    """Work space of :func:`step_points` for a grid of ``npts`` points (reusable from step to step)."""
+    return np.empty(N_SCRATCH * CHUNK + 3 * npts)
 
 
 @numba.njit(nogil=True, cache=True, error_model="numpy")
@@ -59,15 +59,14 @@ def _flat_overload(a):
 
 
 @numba.njit(nogil=True, cache=True, error_model="numpy")
-def _chunk(lo, hi, u, il, zi, zi_f, east, north, statics, c0, qfac, bounds, a, wt, sign, count, inner, cells,
-           eta, q, qe, qn, flag, scratch):  # pragma: no cover  (compiled)
-    """One chunk ``[lo, hi)`` of the three passes (module docstring) on flat arrays; its number of flagged points."""
+def _chunk(lo, hi, u, il, zi, zi_f, east, north, statics, c0, qfac, bounds, eta, q, qe, qn, flag, scratch):  # pragma: no cover
+    """Kernel and second pass on the chunk ``[lo, hi)`` of the flat arrays; its number of flagged points."""
     uc, etc, qc, fc, qec, qnc = u[lo:hi], eta[lo:hi], q[lo:hi], flag[lo:hi], qe[lo:hi], qn[lo:hi]
     it = statics[0, lo:hi]
     ft = statics[1, lo:hi]
     eta_q_chunk(uc, il[lo:hi], zi[lo:hi], it, ft, c0, qfac, True, etc, qc, fc, scratch)
-    finish_points(etc, qc, fc, uc, zi_f[lo:hi], east[lo:hi], north[lo:hi], statics[2, lo:hi], bounds, qec, qnc)
-    accumulate_step(a[:, lo:hi], qec, qnc, uc, etc, wt, it, ft, sign, count, inner, cells, scratch[N_SCRATCH])
+    finish_points(etc, qc, fc, uc, zi_f[lo:hi], east[lo:hi], north[lo:hi], statics[2, lo:hi], bounds, qec, qnc,
+                  scratch[:2])
     return _count_flagged(fc)
 
 
@@ -104,12 +103,14 @@ def step_points(u, il, zi, zi_f, east, north, statics, c0, qfac, bounds, acc, ro
     """
     uf, ilf, zif, zff, ef, nf = flat(u), flat(il), flat(zi), flat(zi_f), flat(east), flat(north)
     etaf, qf, qef, qnf, flf = flat(eta), flat(q), flat(qe), flat(qn), flat(flag)
-    a = acc[row]
     npts = uf.shape[0]
+    chunk_work = scratch[: N_SCRATCH * CHUNK].reshape((N_SCRATCH, CHUNK))
     nflag = 0
     for lo in range(0, npts, CHUNK):
-        nflag += _chunk(lo, min(lo + CHUNK, npts), uf, ilf, zif, zff, ef, nf, statics, c0, qfac, bounds, a, wt, sign,
-                        count, inner, cells, etaf, qf, qef, qnf, flf, scratch)  # fmt: skip
+        nflag += _chunk(lo, min(lo + CHUNK, npts), uf, ilf, zif, zff, ef, nf, statics, c0, qfac, bounds, etaf, qf,
+                        qef, qnf, flf, chunk_work)  # fmt: skip
+    accumulate_step(acc[row], qef, qnf, uf, etaf, wt, statics[0], statics[1], sign, count, inner, cells,
+                    scratch[N_SCRATCH * CHUNK :])  # fmt: skip
     return nflag
 
 
@@ -119,12 +120,19 @@ def step_points_parallel(u, il, zi, zi_f, east, north, statics, c0, qfac, bounds
     """:func:`step_points` with the chunks in parallel (numba threads), each with its own work space."""
     uf, ilf, zif, zff, ef, nf = flat(u), flat(il), flat(zi), flat(zi_f), flat(east), flat(north)
     etaf, qf, qef, qnf, flf = flat(eta), flat(q), flat(qe), flat(qn), flat(flag)
-    a = acc[row]
     npts = uf.shape[0]
+    nchunks = (npts + CHUNK - 1) // CHUNK
     nflag = 0
-    for c in numba.prange((npts + CHUNK - 1) // CHUNK):
+    for c in numba.prange(nchunks):
         lo = c * CHUNK
-        scratch = np.empty((N_SCRATCH + 1, CHUNK))
-        nflag += _chunk(lo, min(lo + CHUNK, npts), uf, ilf, zif, zff, ef, nf, statics, c0, qfac, bounds, a, wt, sign,
-                        count, inner, cells, etaf, qf, qef, qnf, flf, scratch)  # fmt: skip
+        chunk_work = np.empty((N_SCRATCH, CHUNK))
+        nflag += _chunk(lo, min(lo + CHUNK, npts), uf, ilf, zif, zff, ef, nf, statics, c0, qfac, bounds, etaf, qf,
+                        qef, qnf, flf, chunk_work)  # fmt: skip
+    a = acc[row]
+    for c in numba.prange(nchunks):  # the accumulators of disjoint chunks of points
+        lo = c * CHUNK
+        hi = min(lo + CHUNK, npts)
+        work = np.empty(3 * CHUNK)
+        accumulate_step(a[:, lo:hi], qef[lo:hi], qnf[lo:hi], uf[lo:hi], etaf[lo:hi], wt, statics[0, lo:hi],
+                        statics[1, lo:hi], sign, count, inner, cells, work)  # fmt: skip
     return nflag

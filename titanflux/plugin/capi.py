@@ -42,6 +42,9 @@ class CSession:
     def __init__(self) -> None:
         self.component = None
         self.error = ""
+        # titanflux_step's numpy views of the caller's buffers, by (nlon, nlat, pointers): a model passes the
+        # same arrays every step, and wrapping eight buffers costs more than the rest of the call
+        self._views: dict[tuple, tuple[dict, dict]] = {}
 
     # --------------------------------------------------------------------------------------- plumbing
     def _run(self, func, *args) -> int:
@@ -94,6 +97,7 @@ class CSession:
         lon_a = np.frombuffer(ffi.buffer(lon, 8 * nlon), dtype=np.float64).copy()
         lat_a = np.frombuffer(ffi.buffer(lat, 8 * nlat), dtype=np.float64).copy()
         self.component = FluxComponent(lat_a, lon_a, **component_kwargs(self._string(ffi, config)))
+        self._views.clear()
 
     def step(self, ffi, nlon, nlat, u_star, inv_L, z_i, u_wind, v_wind, dt, eta_q, flux_east, flux_north) -> int:
         args = (u_star, inv_L, z_i, u_wind, v_wind, eta_q, flux_east, flux_north)
@@ -101,13 +105,31 @@ class CSession:
 
     def _step(self, ffi, nlon, nlat, ptrs, dt) -> None:
         comp = self._need("step")
+        key = (nlon, nlat, *ptrs)
+        views = self._views.get(key)
+        if views is None:
+            views = self._wrap(ffi, nlon, nlat, ptrs)
+            if len(self._views) >= 8:
+                self._views.clear()
+            self._views[key] = views
+        state, out = views
+        if comp._layout == "F":  # a component restored from a Fortran-ordered Python run: copy out
+            res = comp.step(state, float(dt))
+            for name in ("eta_q", "mass_flux_east", "mass_flux_north"):
+                np.copyto(out[name], res[name])
+            return
+        comp.step(state, float(dt), out=out)  # the outputs are written straight into the caller's arrays
+
+    def _wrap(self, ffi, nlon, nlat, ptrs) -> tuple[dict, dict]:
+        """The state and ``out`` mappings of :meth:`FluxComponent.step` on the caller's buffers (no copies)."""
         if any(p == ffi.NULL for p in ptrs):
             raise ValueError("titanflux_step: an array argument is a null pointer")
         u, il, zi, uw, vw, eta_o, fe_o, fn_o = self._grid_arrays(ffi, nlon, nlat, ptrs)
-        out = comp.step({"u_star": u, "inv_L": il, "z_i": zi, "u_wind": uw, "v_wind": vw}, float(dt))
-        np.copyto(eta_o, out["eta_q"])
-        np.copyto(fe_o, out["mass_flux_east"])
-        np.copyto(fn_o, out["mass_flux_north"])
+        state = {"u_star": u, "inv_L": il, "z_i": zi, "u_wind": uw, "v_wind": vw}
+        # |Q| and the flag are not returned through the C API: buffers of this session, reused
+        out = {"eta_q": eta_o, "mass_flux_east": fe_o, "mass_flux_north": fn_o, "mass_flux": np.empty_like(eta_o),
+               "invalid_flag": np.empty(eta_o.shape, dtype=np.uint8)}  # fmt: skip
+        return state, out
 
     def checkpoint(self, ffi, path) -> int:
         return self._run(self._checkpoint, ffi, path)
@@ -133,6 +155,7 @@ class CSession:
             raise ValueError(f"titanflux_restore: the checkpoint's grid (nlat, nlon) = {comp.shape} differs from "
                              f"titanflux_init's {self.component.shape}")  # fmt: skip
         self.component = comp
+        self._views.clear()
 
     def finalize(self, ffi, path) -> int:
         return self._run(self._finalize, ffi, path)

@@ -3,14 +3,22 @@
 :class:`FluxComponent` is what a TAM-like model calls every physics step (docs/conventions.md, "Plugin"; after sympl/climt:
 declared properties, a pure array function, ``step(state, dt) -> dict``). Each step
 
-1. checks the state (names, shapes, dtypes; :data:`~titanflux.plugin.properties.INPUT_PROPERTIES`) and ``dt``,
-   raising a one-line ``ValueError`` before any compiled code runs;
-2. calls the offline operator's block function :func:`titanflux.physics.flux_block.flux_block` (eta_q of
-   S17-S22, |Q| of eq. 6, its components along the wind or stress, the flag of :mod:`titanflux.core.flags`;
-   bad values inside valid arrays are flagged and NaN, as offline);
-3. adds the step into the climatology's accumulators in place with
-   :func:`titanflux.physics.accumulate.accumulate_into` (yearly vector transport, sector totals, threshold
-   regimes, eta_q integral; docs/physics.md, "Climatology").
+1. checks the state (names, shapes, dtypes; :data:`~titanflux.plugin.properties.INPUT_PROPERTIES`) and ``dt``
+   with cheap attribute tests, raising a one-line ``ValueError`` before any compiled code runs;
+2. makes one compiled call, :func:`titanflux.physics.step_kernel.step_points`, that runs, chunk by chunk, the
+   bodies of the offline passes: the staged kernel (eta_q of S17-S22, |Q| of eq. 6, the kernel flag bits of
+   :mod:`titanflux.core.flags`; :mod:`titanflux.physics.eta_stages`), the block function's second pass
+   (flux-coefficient field, plausibility, east/north components, masking;
+   :func:`titanflux.physics.flux_block.finish_points`) and the climatology's accumulation of the step
+   (yearly vector transport, sector totals, threshold regimes, eta_q integral;
+   :func:`titanflux.physics.accumulate.accumulate_step`; docs/physics.md, "Climatology"), and counts the
+   flagged points. Bad values inside valid arrays are flagged and NaN, as offline; the numbers are the offline
+   block function's and accumulator's, bit for bit (tests/plugin).
+
+Everything fixed for the grid (thresholds and flux-coefficient factor as one per-point array in the
+accumulators' memory order, the kernel constants, plausibility bounds, sector table, work space) is prepared at
+construction and on the first step; numba's thread count is touched only when ``threads`` asks for a parallel
+step and differs from numba's setting.
 
 Time: the component keeps the model clock. A step at time t stands for the ``dt`` seconds centred on t (the
 offline midpoint rule, so a regular series weighs exactly as ``titanflux climatology`` weighs a file) and
@@ -105,9 +113,11 @@ class FluxComponent:
     plausibility : bool
         Flag points outside the plausible ranges of :mod:`titanflux.core.variables` (as the offline operator).
     threads : int or None
-        numba threads of the compiled kernels during a step (default 1: a GCM rank calls the plugin on its own
-        subdomain, and more threads per rank oversubscribe the cores the model already uses; a parallel launch
-        also costs more than a 64 x 32 step). None: numba's current setting. Results do not depend on it.
+        numba threads of a step (default 1: the single-threaded compiled step, which never touches numba's
+        thread setting -- a GCM rank calls the plugin on its own subdomain, and more threads per rank
+        oversubscribe the cores the model already uses; a parallel launch also costs more than a 64 x 32 step).
+        None or > 1: the chunks run in parallel on numba's current setting or on that many threads (restored
+        after the step). Results do not depend on it.
 
     Attributes
     ----------
@@ -201,7 +211,7 @@ class FluxComponent:
         self._warned = False
         self._layout: str | None = None
         self._order = "C"
-        self._scratch = step_scratch()
+        self._scratch = step_scratch(self._npts)
 
     def _set_layout(self, layout: str) -> None:
         """Fix the memory order of the accumulators and of the per-point constants (first step, or restore).
@@ -243,7 +253,7 @@ class FluxComponent:
         return a if a.flags.f_contiguous else np.asfortranarray(a)
 
     def _inputs(self, state) -> tuple:
-        if not isinstance(state, Mapping):
+        if type(state) is not dict and not isinstance(state, Mapping):
             raise ValueError(f"state must be a mapping name -> array, got {type(state).__name__}")
         if "u_star" not in state:
             raise ValueError("u_star missing from the state (needs u_star, inv_L or L or b_star, z_i, "
@@ -375,7 +385,10 @@ class FluxComponent:
     def _outputs(self, dtype, out) -> list[np.ndarray]:
         """The five output arrays: new ones, or those of ``out`` (checked before anything is accumulated)."""
         shape, order = self.shape, self._order
-        arrays = [None if out is None else out.get(name) for name in _OUTPUT_NAMES]
+        if out is None:
+            return [np.empty(shape, dtype, order), np.empty(shape, dtype, order), np.empty(shape, dtype, order),
+                    np.empty(shape, dtype, order), np.empty(shape, _U8, order)]  # fmt: skip
+        arrays = [out.get(name) for name in _OUTPUT_NAMES]
         for k, name in enumerate(_OUTPUT_NAMES):
             want = _U8 if k == 4 else dtype
             a = arrays[k]
@@ -386,7 +399,7 @@ class FluxComponent:
             if not (type(a) is np.ndarray and a.shape == shape and a.dtype == want and contiguous
                     and a.flags.writeable):  # fmt: skip
                 raise ValueError(f"out[{name!r}] must be a writeable {order}-contiguous {want} array of shape {shape}")
-        if out is not None and len({id(a) for a in arrays}) < len(arrays):
+        if len({id(a) for a in arrays}) < len(arrays):
             raise ValueError("out: each output needs its own array")
         return arrays
 
