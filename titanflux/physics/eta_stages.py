@@ -53,7 +53,7 @@ from titanflux.physics.fastmath import (
     inv_cbrt,
 )
 
-__all__ = ["CHUNK", "N_SCRATCH", "eta_q_chunk", "part", "X_CLIP", "FLOAT32_MAX", "FLOAT64_MAX"]
+__all__ = ["CHUNK", "N_SCRATCH", "eta_q_chunk", "input_flags", "part", "X_CLIP", "FLOAT32_MAX", "FLOAT64_MAX"]
 
 #: Points per chunk: 8 scratch rows of 256 float64 (16 KiB) stay in a 32 KiB L1 data cache.
 CHUNK = 256
@@ -98,6 +98,22 @@ def _stage_k(il, zi, c0, use_zi, kk):  # pragma: no cover  (compiled)
         kk[j] = c0 * inv_cbrt(stab)
 
 
+@numba.njit(inline="always", **_OPTS)
+def input_flags(u, il, zi, it, ft, use_zi):  # pragma: no cover  (compiled)
+    """Flag bits of one point's inputs (core.flags.KERNEL_FLAG_BITS): u* negative, NaN or infinite; 1/L not
+    finite; z_i not positive and finite (when used); thresholds not 0 < u*it <= u*ft < inf."""
+    flag = 0
+    if not (u >= 0.0) or u == np.inf:
+        flag |= _BIT_U_STAR
+    if not (abs(il) < np.inf):
+        flag |= _BIT_INV_L
+    if use_zi and (not (zi > 0.0) or zi == np.inf):
+        flag |= _BIT_Z_I
+    if not (it > 0.0) or not (ft >= it) or ft == np.inf:
+        flag |= _BIT_THRESHOLDS
+    return flag
+
+
 @numba.njit(**_OPTS)
 def _stage_x(u, il, zi, it, ft, use_zi, kk, xf, xi, fl):  # pragma: no cover  (compiled)
     """Stage 2: flag bits of the inputs; x = (u*_x/u* - 1) k, clipped (S18, S20-S21)."""
@@ -107,16 +123,7 @@ def _stage_x(u, il, zi, it, ft, use_zi, kk, xf, xi, fl):  # pragma: no cover  (c
         z = at(zi, j)
         t = at(it, j)
         f = at(ft, j)
-        flag = 0
-        if not (uu >= 0.0) or uu == np.inf:
-            flag |= _BIT_U_STAR
-        if not (abs(l) < np.inf):
-            flag |= _BIT_INV_L
-        if use_zi and (not (z > 0.0) or z == np.inf):
-            flag |= _BIT_Z_I
-        if not (t > 0.0) or not (f >= t) or f == np.inf:
-            flag |= _BIT_THRESHOLDS
-        fl[j] = flag
+        fl[j] = input_flags(uu, l, z, t, f, use_zi)
         k = kk[j]
         ru = 1.0 / uu
         xf[j] = min(max((f * ru - 1.0) * k, -X_CLIP), X_CLIP)

@@ -62,7 +62,16 @@ from scipy.special import erfc as _erfc
 from titanflux.core.flags import KERNEL_FLAG_BITS, flag_problem
 from titanflux.core.validation import float_dtype_of, unmasked
 
-from titanflux.physics.eta_stages import CHUNK, FLOAT32_MAX, FLOAT64_MAX, N_SCRATCH, X_CLIP, eta_q_chunk, part
+from titanflux.physics.eta_stages import (
+    CHUNK,
+    FLOAT32_MAX,
+    FLOAT64_MAX,
+    N_SCRATCH,
+    X_CLIP,
+    eta_q_chunk,
+    input_flags,
+    part,
+)
 from titanflux.physics.fastmath import (
     ERFCX32_A,
     ERFCX32_B,
@@ -93,10 +102,6 @@ __all__ = [
 
 # flag bits this kernel sets (the one flag table is titanflux.core.flags); module constants, so numba
 # compiles them in
-_BIT_U_STAR = KERNEL_FLAG_BITS["u_star"]
-_BIT_INV_L = KERNEL_FLAG_BITS["inv_L"]
-_BIT_Z_I = KERNEL_FLAG_BITS["z_i"]
-_BIT_THRESHOLDS = KERNEL_FLAG_BITS["thresholds"]
 _BIT_OVERFLOW = KERNEL_FLAG_BITS["overflow"]
 _FLOAT32_MAX = FLOAT32_MAX
 _FLOAT64_MAX = FLOAT64_MAX
@@ -274,15 +279,7 @@ def _point(u, il, zi, it, ft, c0, qfac, use_zi, low):
     ``c0`` = ln(z_s/z0)/(kappa sqrt(2) f(Omega)), ``qfac`` = C rho_f/g. ``low`` (a compile-time constant)
     selects the float32-accuracy series (outputs rounded to float32 anyway). See the module docstring.
     """
-    flag = 0
-    if not (u >= 0.0) or u == np.inf:
-        flag |= _BIT_U_STAR
-    if not (abs(il) < np.inf):
-        flag |= _BIT_INV_L
-    if use_zi and (not (zi > 0.0) or zi == np.inf):
-        flag |= _BIT_Z_I
-    if not (it > 0.0) or not (ft >= it) or ft == np.inf:
-        flag |= _BIT_THRESHOLDS
+    flag = input_flags(u, il, zi, it, ft, use_zi)
     # S22: (12 + 0.5 z_i max(-1/L, 0)); stable/neutral air -> 12 (physics.md 10.7)
     stab = 12.0
     if use_zi and il < 0.0:
