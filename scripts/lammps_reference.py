@@ -42,7 +42,7 @@ from titanflux.dem.lammps_export import lammps_setup
 from titanflux.dem.splash import bond_strengths, impact_position
 from titanflux.environment import Titan
 
-__all__ = ["lammps_available", "initial_state", "run_lammps", "run_titanflux", "analyse", "compare"]
+__all__ = ["lammps_available", "initial_state", "run_lammps", "run_titanflux", "analyse", "compare", "twist_check"]
 
 
 def lammps_available() -> tuple[bool, str]:
@@ -167,6 +167,67 @@ def run_lammps(bed, state, params, dt, t_end, every, bond_every=20):
     return snaps, (n_t, int(gone.size) - n_t)
 
 
+def twist_check(twist_damping=0.0, n_steps=4000, every=500, verbose=True):
+    """Two bonded grains, one spinning about the bond axis at 2000 rad/s, the other sliding slowly across it.
+
+    The contact bond carries no moment, so the spin is free and the slow shear loads the bond smoothly. With
+    ``twist_damping = 0`` LAMMPS's ``bpm/rotational`` (zero twisting stiffness) drifts from the DEM as the
+    twist grows and blows up after about 0.6 rad of twist (measured here); with the twist dashpot in both
+    engines they agree to 1e-6 d.
+    Returns the largest relative difference of the pair separation over the run.
+    """
+    from lammps import lammps  # noqa: PLC0415
+
+    R, rho, E = 1e-4, 1000.0, 1e8
+    params = DEMParameters(break_rule="linear_sum", twist_damping=float(twist_damping))
+    box = (20 * R, 20 * R)
+    x = np.array([[9 * R, 10 * R, 10 * R], [11 * R, 10 * R, 10 * R]])
+    rad = np.array([R, R])
+    v = np.zeros((2, 3))
+    w = np.zeros((2, 3))
+    w[0, 0] = 2000.0
+    v[1, 1] = 0.003
+    bonds = (np.array([0]), np.array([1]))
+    strength = np.array([1e3])
+    dt = System(x, rad, rho, box, E=E, g=0.0, params=params).dt
+    dem = System(x, rad, rho, box, E=E, g=0.0, params=params, v=v, w=w, bonds=(bonds[0], bonds[1], strength), dt=dt,
+                 zcell=20 * R)
+    setup = lammps_setup(x, rad, rho, box, E=E, g=0.0, params=params, dt=dt, v=v, bonds=bonds,
+                         bond_strength=strength, z_top=20 * R)
+    lines = setup.data.split("\n")
+    iv = lines.index("Velocities")
+    for k in range(2):
+        lines[iv + 2 + k] = f"{k + 1} " + " ".join(f"{c:.17g}" for c in (*v[k], *w[k]))
+    worst = 0.0
+    angle = 0.0
+    with tempfile.TemporaryDirectory() as tmp:
+        path = os.path.join(tmp, "pair.data")
+        with open(path, "w") as fh:
+            fh.write("\n".join(lines))
+        lmp = lammps(cmdargs=["-log", "none", "-screen", "none", "-nocite"])
+        for c in setup.header:
+            lmp.command(c)
+        lmp.command(f"read_data {path} extra/special/per/atom 30 extra/bond/per/atom 0")
+        for c in setup.commands:
+            if not c.startswith("fix grav"):
+                lmp.command(c)
+        lmp.command("run 0")
+        for k in range(every, n_steps + 1, every):
+            w_before = dem.w[:, 0].copy()
+            dem.run(every)
+            angle += 0.5 * float((w_before[0] - w_before[1]) + (dem.w[0, 0] - dem.w[1, 0])) * every * dt
+            lmp.command(f"run {every} pre no post no")
+            xx, _ = _lammps_state(lmp)
+            a, b = dem.x[1] - dem.x[0], xx[1] - xx[0]
+            err = float(np.linalg.norm(a - b) / (2 * R))
+            worst = max(worst, err)
+            if verbose:
+                print(f"step {k:6d}: relative twist {angle:6.2f} rad, separation DEM "
+                      f"{np.round(a / (2 * R), 5).tolist()} LAMMPS {np.round(b / (2 * R), 5).tolist()} (x d)")
+        lmp.close()
+    return worst
+
+
 def _lammps_state(lmp):
     """Positions and velocities of all atoms ordered by atom ID (= DEM index + 1)."""
     n = int(lmp.get_natoms())
@@ -255,25 +316,38 @@ def _two_sample(a, b):
     return pw, pm
 
 
-def compare(n_impacts=30, *, quick=False, v_i=1.0, alpha_deg=12.0, F_phi=2e-5, seed=11, t_end=None, verbose=True):
-    """Run both engines on ``n_impacts`` impacts; returns the per-engine statistics and the table text."""
+def compare(n_impacts=30, *, quick=False, v_i=1.0, alpha_deg=12.0, F_phi=2e-5, seed=11, t_end=None, verbose=True,
+            twist_damping=1.0, free_twist=True):
+    """Run both engines on ``n_impacts`` impacts; returns the per-engine statistics and the table text.
+
+    Both engines get the bond twist dashpot ``twist_damping`` (DEMParameters.twist_damping; LAMMPS's bond
+    ``gamma_t``): with zero twisting stiffness and no twist damping, ``bpm/rotational`` builds spurious shear
+    once a bonded grain has spun far about the bond axis (its rotation decomposition, Wang 2009, is exact
+    only for small relative rotations) and breaks bonds the contact-bond model keeps (docs/physics.md 12.7).
+    With ``free_twist`` the titanflux DEM also runs each impact without the dashpot (its default, free
+    twist) so the effect of the dashpot on the DEM itself is measured in the same run (column 3).
+    """
     env = Titan()
     size, depth = ((6, 5), 5) if quick else ((14, 7), 8)
     bed = make_bed(env, size=size, depth=depth, seed=seed)
-    params = DEMParameters(break_rule="linear_sum")
+    params = DEMParameters(break_rule="linear_sum", twist_damping=float(twist_damping))
+    params_free = DEMParameters(break_rule="linear_sum")
     t_end = (0.004 if quick else 0.012) if t_end is None else float(t_end)
     every = 200
-    rows = {"lammps": [], "titanflux": []}
-    timing = {"lammps": 0.0, "titanflux": 0.0}
+    runs = [("lammps", run_lammps, params), ("titanflux", run_titanflux, params)]
+    if free_twist and twist_damping > 0:
+        runs.append(("titanflux_free", run_titanflux, params_free))
+    rows = {name: [] for name, _, _ in runs}
+    timing = {name: 0.0 for name, _, _ in runs}
     children = np.random.SeedSequence(seed).spawn(n_impacts)
     dt = None
     for k in range(n_impacts):
         state = initial_state(bed, v_i, math.radians(alpha_deg), int(children[k].generate_state(1)[0]), F_phi)
         if dt is None:
             dt = System(state[0], state[1], bed.rho_p, bed.box, E=env.E, g=env.g, params=params).dt
-        for name, fn in (("lammps", run_lammps), ("titanflux", run_titanflux)):
+        for name, fn, prm in runs:
             t0 = time.process_time()
-            snaps, broken = fn(bed, state, params, dt, t_end, every)
+            snaps, broken = fn(bed, state, prm, dt, t_end, every)
             timing[name] += time.process_time() - t0
             res = analyse(bed, snaps, env.g)
             res["broken_t"], res["broken_s"] = broken
@@ -298,8 +372,10 @@ def compare(n_impacts=30, *, quick=False, v_i=1.0, alpha_deg=12.0, F_phi=2e-5, s
         stats[name] = {key: _mean_se(val) for key, val in samples[name].items()}
     lines = [f"bed: {bed.describe()}",
              f"impacts: {n_impacts}, v_i = {v_i} m/s, alpha_i = {alpha_deg} deg, F_phi = {F_phi:g} N, break rule "
-             f"linear_sum, dt = {dt:.3g} s, {t_end} s per impact",
-             f"{'quantity':<34}{'LAMMPS':>20}{'titanflux':>20}{'diff/SE':>9}{'Welch p':>9}{'MWU p':>9}"]
+             f"linear_sum, dt = {dt:.3g} s, {t_end} s per impact, bond twist dashpot {twist_damping:g} in both engines"
+             + ("; column 'free twist': the titanflux DEM without it (its default)" if "titanflux_free" in rows else ""),
+             f"{'quantity':<34}{'LAMMPS':>20}{'titanflux':>20}{'diff/SE':>9}{'Welch p':>9}{'MWU p':>9}"
+             + (f"{'free twist':>20}" if "titanflux_free" in rows else "")]
     labels = {"N_s": "splashed grains per impact", "v_s": "splash speed [m/s]", "P_r": "rebound fraction",
               "e_r": "rebound v_r/v_i", "th_r": "rebound angle [deg]", "b": "bonds broken per impact",
               "b_t": "  in tension (LAMMPS: sampled)", "b_s": "  in shear (LAMMPS: sampled)"}
@@ -307,7 +383,11 @@ def compare(n_impacts=30, *, quick=False, v_i=1.0, alpha_deg=12.0, F_phi=2e-5, s
         (ma, sa), (mb, sb) = stats["lammps"][key], stats["titanflux"][key]
         z = (mb - ma) / math.hypot(sa, sb) if math.hypot(sa, sb) > 0 else math.nan
         pw, pm = _two_sample(samples["lammps"][key], samples["titanflux"][key])
-        lines.append(f"{lab:<34}{ma:>12.4g} +-{sa:<6.2g}{mb:>12.4g} +-{sb:<6.2g}{z:>9.2f}{pw:>9.3f}{pm:>9.3f}")
+        line = f"{lab:<34}{ma:>12.4g} +-{sa:<6.2g}{mb:>12.4g} +-{sb:<6.2g}{z:>9.2f}{pw:>9.3f}{pm:>9.3f}"
+        if "titanflux_free" in rows:
+            mc, sc = stats["titanflux_free"][key]
+            line += f"{mc:>12.4g} +-{sc:<6.2g}"
+        lines.append(line)
     lines.append(f"CPU time: LAMMPS {timing['lammps']:.1f} s, titanflux {timing['titanflux']:.1f} s "
                  f"(ratio {timing['lammps'] / max(timing['titanflux'], 1e-9):.2f})")
     return stats, "\n".join(lines), samples
@@ -322,6 +402,13 @@ def main(argv=None) -> int:
     ap.add_argument("--F-phi", dest="F_phi", type=float, default=2e-5)
     ap.add_argument("--t-end", dest="t_end", type=float, default=None, help="simulated time per impact [s]")
     ap.add_argument("--seed", type=int, default=11)
+    ap.add_argument("--twist-damping", dest="twist_damping", type=float, default=1.0,
+                    help="bond twist dashpot in both engines (DEMParameters.twist_damping; 0: free twist, where "
+                         "LAMMPS's bpm/rotational misbehaves)")
+    ap.add_argument("--no-free-twist", dest="free_twist", action="store_false",
+                    help="skip the third run (the titanflux DEM without the twist dashpot)")
+    ap.add_argument("--twist-check", dest="twist_check", action="store_true",
+                    help="only the two-grain free-twist check (with --twist-damping 0 and with the dashpot)")
     ap.add_argument("--save", default=None, help="write the per-impact samples of both engines as JSON")
     args = ap.parse_args(argv)
     ok, why = lammps_available()
@@ -329,8 +416,14 @@ def main(argv=None) -> int:
         print(f"LAMMPS comparison not run: {why}")
         return 1
     print(f"LAMMPS {why}")
+    if args.twist_check:
+        for tw in sorted({0.0, args.twist_damping}):
+            print(f"two bonded grains, one spinning about the bond axis; twist dashpot {tw:g} in both engines:")
+            print(f"  largest separation difference DEM - LAMMPS: {twist_check(tw):.3g} d")
+        return 0
     _, table, samples = compare(args.impacts, quick=args.quick, v_i=args.v, alpha_deg=args.alpha, F_phi=args.F_phi,
-                       seed=args.seed, t_end=args.t_end)
+                       seed=args.seed, t_end=args.t_end, twist_damping=args.twist_damping,
+                       free_twist=args.free_twist)
     print(table)
     if args.save:
         import json  # noqa: PLC0415

@@ -195,3 +195,28 @@ def test_bad_input_is_rejected_before_the_run(kwargs, match):
     args.update(kwargs)
     with pytest.raises(ValueError, match=match):
         System(args["x"], [R, R], RHO, BOX, E=args["E"], g=1.0, dt=args["dt"], bonds=args["bonds"])
+
+
+@pytest.mark.parametrize("twist", [0.0, 2.0])
+def test_twist_about_the_bond_axis(twist):
+    """A contact bond carries no moment: a grain spinning about the bond axis spins on unhindered and loads
+    nothing (free twist, the model's default). With the optional twist dashpot (used for the LAMMPS
+    comparison) the relative spin decays, the pair's spin about the axis is conserved and the energy balance
+    closes with the dashpot's dissipation."""
+    F_phi = 5e-6
+    x, _ = _bonded_pair(F_phi)
+    p = DEMParameters(restitution=0.9, friction=0.5, safety=0.05, twist_damping=twist)
+    s = System(x, [R, R], RHO, BOX, E=E, g=0.0, params=p, w=[[2000.0, 0, 0], [0, 0, 0]],
+               bonds=([0], [1], [F_phi]))
+    e0 = s.total_energy()
+    s.run(3000)
+    assert s.bonds_broken == (0, 0)
+    if twist == 0.0:
+        assert s.w[0, 0] == 2000.0 and s.w[1, 0] == 0.0
+        assert np.abs(s.v).max() == 0.0 and s.acc[kernels.ACC_DISSIPATED] == 0.0
+    else:
+        # the pair's spin about the axis is shared: half each, to the precision of the decay
+        assert s.w[0, 0] + s.w[1, 0] == pytest.approx(2000.0, rel=1e-12)
+        assert s.w[0, 0] - s.w[1, 0] < 1e-3 * 2000.0
+        assert s.acc[kernels.ACC_DISSIPATED] == pytest.approx(0.5 * e0, rel=0.02)
+        assert s.total_energy() == pytest.approx(e0, rel=0.02)

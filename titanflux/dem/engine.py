@@ -256,6 +256,8 @@ class System:
         p = self.params
         self.b_gn = 2.0 * p.zeta_n * np.sqrt(meff * self.b_kn)
         self.b_gt = 2.0 * p.zeta_t * np.sqrt(meff * self.b_kn / p.kstar)
+        r_pair = self.rad[lo] * self.rad[hi] / (self.rad[lo] + self.rad[hi]) if nb else np.zeros(0)
+        self.b_gtw = p.twist_damping * self.b_gt * r_pair**2
         self.b_F = strength.astype(np.float64)
         self.b_hist = hist.copy()
         self.b_state = np.zeros(nb, dtype=np.int8)
@@ -358,7 +360,7 @@ class System:
             self.x, self.v, self.w, self.f, self.tq, self.rad, self.mass, self.inertia, self.active, self.Lx,
             self.Ly, self.g, p.friction, p.kstar, self.E, p.zeta_n, p.zeta_t,
             self.nb_start, self.nb_j, self.nb_hist, self.nb_bond, self.nb_kn, self.nb_gn, self.nb_gt,
-            self.b_r0, self.b_F, self.b_hist, self.b_state, self.b_kn, self.b_gn, self.b_gt, self.b_step,
+            self.b_r0, self.b_F, self.b_hist, self.b_state, self.b_kn, self.b_gn, self.b_gt, self.b_gtw, self.b_step,
             p.rule_code, self.wall_hist, self.damp_global, 0.0 if initial else self.dt, self.step, self.ncont,
             self.acc)
         ke, pe = kernels.kinetic_potential_energy(self.x, self.v, self.w, self.mass, self.inertia, self.active, self.g)
@@ -400,7 +402,7 @@ class System:
                 p.friction, p.kstar, self.E, p.zeta_n, p.zeta_t, self.x_ref, self.bp_start, self.bp_other,
                 self.bp_id, self.nb_start, self.nb_j, self.nb_hist, self.nb_bond, self.nb_kn, self.nb_gn,
                 self.nb_gt, self.old_start, self.old_j, self.old_hist, self.b_r0, self.b_F, self.b_hist,
-                self.b_state, self.b_kn, self.b_gn, self.b_gt, self.b_step, p.rule_code, self.wall_hist,
+                self.b_state, self.b_kn, self.b_gn, self.b_gt, self.b_gtw, self.b_step, p.rule_code, self.wall_hist,
                 self.damp_global, self.ncont, self.ncont_prev, self.v_lift, self.lift_step, self.acc, e_ref,
                 e_tol, int(check_every), self.status)
             self.step += int(done)

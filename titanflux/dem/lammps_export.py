@@ -9,7 +9,8 @@ and ``scripts/bench_dem.py``). The LAMMPS model that matches :mod:`titanflux.dem
 - ``bond_style bpm/rotational smooth no`` with zero bending/twisting stiffness: radial spring K_r (r - r0),
   shear spring K_s on the bond rotation (first-order equal to the contact-point shear displacement for equal
   radii), normal and sliding dampers, and the break criterion F_r/F_c + |F_s|/F_c >= 1 that the DEM's
-  ``linear_sum`` rule reproduces (Clemmer et al. 2024);
+  ``linear_sum`` rule reproduces (Clemmer et al. 2024); the DEM's optional twist dashpot
+  (``DEMParameters.twist_damping``) becomes the bond's ``gamma_t``;
 - ``fix wall/gran`` for the floor, ``fix nve/bpm/sphere`` (velocity Verlet with orientations).
 
 LAMMPS takes stiffness per atom-type pair and bond coefficients per bond type, the DEM per pair, so grains
@@ -95,6 +96,7 @@ def lammps_setup(x, rad, rho_p, box, *, E, g, params: DEMParameters, dt, v=None,
     if nbonds:
         dc = 4.0 * rad[bi] * rad[bj] / (rad[bi] + rad[bj])
         meff = mass[bi] * mass[bj] / (mass[bi] + mass[bj])
+        rpair = rad[bi] * rad[bj] / (rad[bi] + rad[bj])
         btype, _ = _bins(dc, n_bond_types)
         nbt = int(btype.max())
         strength = np.broadcast_to(np.asarray(bond_strength, dtype=float), (nbonds,))
@@ -133,7 +135,11 @@ def lammps_setup(x, rad, rho_p, box, *, E, g, params: DEMParameters, dt, v=None,
             F = float(strength[sel].mean())
             gn = 2.0 * zeta_n * math.sqrt(m * kn)
             gs = 2.0 * zeta_t * math.sqrt(m * kn / kstar)
-            cmds.append(f"bond_coeff {t} {kn:.17g} {kn / kstar:.17g} 0.0 0.0 {F:.17g} {F:.17g} 1.0 1.0 {gn:.17g} {gs:.17g} 0.0 0.0")
+            # twist dashpot: the DEM's gamma_tw = twist_damping gamma_t R^2 on (w_j - w_i).n; LAMMPS applies
+            # 0.5 gamma_twist to the same difference, so gamma_twist = 2 gamma_tw
+            gtw = 2.0 * params.twist_damping * gs * float(rpair[sel].mean()) ** 2
+            cmds.append(f"bond_coeff {t} {kn:.17g} {kn / kstar:.17g} 0.0 0.0 {F:.17g} {F:.17g} 1.0 1.0 {gn:.17g} {gs:.17g} "
+                        f"0.0 {gtw:.17g}")
     knw = 0.25 * math.pi * E * float(2.0 * rad.mean())
     cmds += [
         f"fix floor all wall/gran granular hooke {knw:.17g} {e:.17g} tangential linear_history {knw / kstar:.17g} {xt:.17g} {mu:.17g} "

@@ -111,6 +111,13 @@ class DEMParameters:
     energy_tolerance : float
         A run stops when the energy balance has grown by more than this fraction of the reference energy
         (the impact energy in a splash). Default 0.02.
+    twist_damping : float
+        Dashpot on the relative spin of two bonded grains about the bond axis, in units of the bond's
+        tangential dashpot times the squared pair radius (``gamma_tw = twist_damping gamma_t R^2``,
+        ``R = r_i r_j/(r_i + r_j)``). Default 0: a contact bond (Potyondy & Cundall 2004; supplement S2)
+        carries no moment, so twist is free and has no effect. Used for the LAMMPS reference comparison,
+        where ``bpm/rotational`` with zero twisting stiffness builds spurious shear at large free twist
+        (docs/physics.md section 12.7); LAMMPS's ``gamma_t`` is then ``2 gamma_tw``.
     """
 
     restitution: float = 0.9
@@ -121,10 +128,11 @@ class DEMParameters:
     safety: float = 0.2
     skin: float = 0.1
     energy_tolerance: float = 0.02
+    twist_damping: float = 0.0
 
     def __post_init__(self) -> None:
         for name in ("restitution", "friction", "kstar", "tangential_damping", "safety", "skin",
-                     "energy_tolerance"):
+                     "energy_tolerance", "twist_damping"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value)):
                 raise ValueError(f"DEMParameters.{name} must be a finite number, got {value!r}")
@@ -142,6 +150,8 @@ class DEMParameters:
             raise ValueError(f"DEMParameters.safety must lie in (0, 1], got {self.safety!r}")
         if not 0.0 < self.skin <= 1.0:
             raise ValueError(f"DEMParameters.skin must lie in (0, 1] mean diameters, got {self.skin!r}")
+        if self.twist_damping < 0.0:
+            raise ValueError(f"DEMParameters.twist_damping must be >= 0, got {self.twist_damping!r}")
         if not self.energy_tolerance > 0.0:
             raise ValueError(f"DEMParameters.energy_tolerance must be > 0, got {self.energy_tolerance!r}")
 
