@@ -77,7 +77,7 @@ def pair_diameter(ri, rj):
     return 4.0 * ri * rj / (ri + rj)
 
 
-@njit(cache=True, nogil=True, fastmath=_FM)
+@njit(cache=True, nogil=True, inline="always", fastmath=_FM)
 def _bin_cells(x, rad, active, Lx, Ly, zcell, skin):
     """Cell list of the active grains: cells at least ``2 r_max + skin`` wide; grains above the top layer
     go into it. Returns ``(head, nxt, cx, cy, cz, ncx, ncy, ncz)`` (linked lists per cell)."""
@@ -124,7 +124,7 @@ def _push(cand, ncand, j):
     return cand
 
 
-@njit(cache=True, nogil=True, fastmath=_FM)
+@njit(cache=True, nogil=True, inline="always", fastmath=_FM)
 def _candidates(i, x, rad, active, Lx, Ly, skin, head, nxt, cx, cy, cz, ncx, ncy, ncz, bp_start, bp_other, cand):
     """Partners ``j > i`` of grain ``i`` closer than ``r_i + r_j + skin`` in the adjacent cells, plus its
     bonded partners whatever their distance, sorted (the list does not depend on the traversal order).
@@ -167,7 +167,7 @@ def _candidates(i, x, rad, active, Lx, Ly, skin, head, nxt, cx, cy, cz, ncx, ncy
     return np.sort(cand[:ncand]), cand
 
 
-@njit(cache=True, nogil=True, fastmath=_FM)
+@njit(cache=True, nogil=True, inline="always", fastmath=_FM)
 def _write_entry(m, i, j, rad, mass, E, zeta_n, zeta_t, kstar, bp_start, bp_other, bp_id, old_start, old_j,
                  old_hist, nb_j, nb_hist, nb_bond, nb_kn, nb_gn, nb_gt):
     """Neighbour entry ``m`` = pair (i, j): its bond id, constants and the tangential history it had."""
@@ -284,185 +284,18 @@ def _apply_pair(f, tq, i, j, ri, rj, nx, ny, nz, Fn, Ftx, Fty, Ftz):
 
 
 @njit(cache=True, nogil=True, inline="always", fastmath=_FM)
-def _slip_reset(H, k, h0, h1, h2, Ftx, Fty, Ftz, vtx, vty, vtz, gt, ks, dt):
-    """Coulomb slip: reset history row ``H[k]`` so that spring + dashpot = the capped force ``Ft``.
-
-    Returns the energy dissipated by the slip, the trapezoidal work ``0.5 ks (h_old + h_new) . s`` of the
-    spring force over the slip ``s`` (exact for steady sliding, zero for mu = 0), and the new history.
-    """
-    ox = h0 - vtx * dt
-    oy = h1 - vty * dt
-    oz = h2 - vtz * dt
-    n0 = -(Ftx + gt * vtx) / ks
-    n1 = -(Fty + gt * vty) / ks
-    n2 = -(Ftz + gt * vtz) / ks
-    H[k, 0] = n0
-    H[k, 1] = n1
-    H[k, 2] = n2
-    return 0.5 * ks * ((ox + n0) * (h0 - n0) + (oy + n1) * (h1 - n1) + (oz + n2) * (h2 - n2)), n0, n1, n2
-
-
-@njit(cache=True, nogil=True, fastmath=_FM)
-def _contact_pair(f, tq, nb_hist, k, i, j, ri, rj, nx, ny, nz, ov, vn, vtx, vty, vtz, kn, gn, gt, mu, kstar, dt):
-    """Frictional contact (linear spring-dashpot, incremental tangential spring, Coulomb cap; S2).
-
-    Applies the pair force and returns ``(elastic, dissipated)`` energies of this step [J].
-    """
-    ks = kn / kstar
-    Fn = kn * ov - gn * vn
-    _tangent_update(nb_hist, k, nx, ny, nz, vtx, vty, vtz, dt)
-    h0 = nb_hist[k, 0]
-    h1 = nb_hist[k, 1]
-    h2 = nb_hist[k, 2]
-    Ftx = -ks * h0 - gt * vtx
-    Fty = -ks * h1 - gt * vty
-    Ftz = -ks * h2 - gt * vtz
-    Ft2 = Ftx * Ftx + Fty * Fty + Ftz * Ftz
-    cap = mu * abs(Fn)
-    diss = (gn * vn * vn + gt * (vtx * vtx + vty * vty + vtz * vtz)) * dt
-    if Ft2 > cap * cap:
-        sc = cap / math.sqrt(Ft2)
-        Ftx *= sc
-        Fty *= sc
-        Ftz *= sc
-        e_slip, h0, h1, h2 = _slip_reset(nb_hist, k, h0, h1, h2, Ftx, Fty, Ftz, vtx, vty, vtz, gt, ks, dt)
-        diss += e_slip
-    _apply_pair(f, tq, i, j, ri, rj, nx, ny, nz, Fn, Ftx, Fty, Ftz)
-    return 0.5 * kn * ov * ov + 0.5 * ks * (h0 * h0 + h1 * h1 + h2 * h2), diss
-
-
-@njit(cache=True, nogil=True, fastmath=_FM)
-def _bond_breaks(tension, shear, Fmax, rule):
-    """Break test of a contact bond (Potyondy & Cundall 2004; params.BREAK_RULES): the state it goes to."""
-    if rule == RULE_INDEPENDENT:
-        if tension > Fmax or shear > Fmax:
-            return BOND_BROKEN_TENSION if tension >= shear else BOND_BROKEN_SHEAR
-        return BOND_INTACT
-    if tension / Fmax + shear / Fmax >= 1.0:
-        return BOND_BROKEN_TENSION if tension >= shear else BOND_BROKEN_SHEAR
-    return BOND_INTACT
-
-
-@njit(cache=True, nogil=True, fastmath=_FM)
-def _bond_pair(f, tq, w, nb_hist, k, bid, i, j, ri, rj, r, rsum, nx, ny, nz, vn, vtx, vty, vtz, mu, kstar, dt,
-               step, nb_kn, nb_gn, nb_gt, b_r0, b_F, b_hist, b_state, b_kn, b_gn, b_gt, b_gtw, b_step, rule, acc):
-    """An intact contact bond: springs acting in tension and shear, dashpots, the break test (S1, S2).
-
-    Intact: applies the bond force and torques (and the twist dashpot ``b_gtw``, zero unless asked for)
-    and returns ``(elastic, dissipated, released, still_touching)``. Breaking now: the bond's elastic energy
-    is released; a compressed pair goes on as a frictional contact that keeps its shear force up to the
-    Coulomb limit (PFC contact-bond rule), a stretched one separates.
-    """
-    kn = b_kn[bid]
-    ks = kn / kstar
-    _tangent_update(b_hist, bid, nx, ny, nz, vtx, vty, vtz, dt)
-    h0 = b_hist[bid, 0]
-    h1 = b_hist[bid, 1]
-    h2 = b_hist[bid, 2]
-    stretch = r - b_r0[bid]
-    tension = kn * stretch  # > 0 in tension
-    hs2 = h0 * h0 + h1 * h1 + h2 * h2
-    shear = ks * math.sqrt(hs2)
-    e_bond = 0.5 * kn * stretch * stretch + 0.5 * ks * hs2
-    broken = _bond_breaks(tension, shear, b_F[bid], rule)
-    if broken == BOND_INTACT:
-        gn = b_gn[bid]
-        gt = b_gt[bid]
-        _apply_pair(f, tq, i, j, ri, rj, nx, ny, nz, -tension - gn * vn, -ks * h0 - gt * vtx, -ks * h1 - gt * vty,
-                    -ks * h2 - gt * vtz)
-        diss = (gn * vn * vn + gt * (vtx * vtx + vty * vty + vtz * vtz)) * dt
-        gtw = b_gtw[bid]
-        if gtw > 0.0:
-            # twist dashpot on the relative spin about the bond axis (LAMMPS bpm/rotational's gamma_t)
-            dwn = (w[j, 0] - w[i, 0]) * nx + (w[j, 1] - w[i, 1]) * ny + (w[j, 2] - w[i, 2]) * nz
-            T = gtw * dwn
-            tq[i, 0] += T * nx
-            tq[i, 1] += T * ny
-            tq[i, 2] += T * nz
-            tq[j, 0] -= T * nx
-            tq[j, 1] -= T * ny
-            tq[j, 2] -= T * nz
-            diss += gtw * dwn * dwn * dt
-        return e_bond, diss, 0.0, True
-    b_state[bid] = broken
-    b_step[bid] = step
-    acc[ACC_BREAK_T if broken == BOND_BROKEN_TENSION else ACC_BREAK_S] += 1.0
-    if r >= rsum:
-        nb_hist[k, 0] = 0.0
-        nb_hist[k, 1] = 0.0
-        nb_hist[k, 2] = 0.0
-        return 0.0, 0.0, e_bond, False
-    ov = rsum - r
-    kc = nb_kn[k]
-    cap = mu * kc * ov
-    scale = 1.0 if shear <= cap else cap / shear
-    nb_hist[k, 0] = h0 * scale
-    nb_hist[k, 1] = h1 * scale
-    nb_hist[k, 2] = h2 * scale
-    # released = bond energy minus what the contact springs now store; the history already holds this
-    # step's displacement, so the contact force is applied directly
-    e_contact = 0.5 * kc * (ov * ov + hs2 * scale * scale / kstar)
-    gn = nb_gn[k]
-    gt = nb_gt[k]
-    ksc = kc / kstar
-    _apply_pair(f, tq, i, j, ri, rj, nx, ny, nz, kc * ov - gn * vn, -ksc * nb_hist[k, 0] - gt * vtx,
-                -ksc * nb_hist[k, 1] - gt * vty, -ksc * nb_hist[k, 2] - gt * vtz)
-    diss = (gn * vn * vn + gt * (vtx * vtx + vty * vty + vtz * vtz)) * dt
-    return e_contact, diss, e_bond - e_contact, True
-
-
-@njit(cache=True, nogil=True, fastmath=_FM)
-def _floor_forces(x, v, w, f, tq, rad, mass, active, mu, kstar, E, zeta_n, zeta_t, wall_hist, dt, ncont):
-    """The frictional floor at z = 0 (an immovable half-space, stiffness of each grain's own diameter).
-
-    Returns ``(elastic, dissipated)`` energies of this step [J].
-    """
-    elastic = 0.0
-    diss = 0.0
-    for i in range(x.shape[0]):
-        if not active[i]:
-            continue
-        ri = rad[i]
-        ov = ri - x[i, 2]
-        if ov <= 0.0:
-            if wall_hist[i, 0] != 0.0 or wall_hist[i, 1] != 0.0:
-                diss += 0.25 * math.pi * E * ri / kstar * (wall_hist[i, 0] ** 2 + wall_hist[i, 1] ** 2)
-            wall_hist[i, 0] = 0.0
-            wall_hist[i, 1] = 0.0
-            wall_hist[i, 2] = 0.0
-            continue
-        ncont[i] += 1
-        kn = 0.5 * math.pi * E * ri
-        ks = kn / kstar
-        gn = 2.0 * zeta_n * math.sqrt(mass[i] * kn)
-        gt = 2.0 * zeta_t * math.sqrt(mass[i] * ks)
-        # surface velocity of the grain at its lowest point: v + w x (-r z)
-        vcx = v[i, 0] - ri * w[i, 1]
-        vcy = v[i, 1] + ri * w[i, 0]
-        vn = v[i, 2]
-        _tangent_update(wall_hist, i, 0.0, 0.0, 1.0, vcx, vcy, 0.0, dt)
-        Fn = kn * ov - gn * vn
-        h0 = wall_hist[i, 0]
-        h1 = wall_hist[i, 1]
-        Ftx = -ks * h0 - gt * vcx
-        Fty = -ks * h1 - gt * vcy
-        Ft2 = Ftx * Ftx + Fty * Fty
-        cap = mu * abs(Fn)
-        if Ft2 > cap * cap:
-            sc = cap / math.sqrt(Ft2)
-            Ftx *= sc
-            Fty *= sc
-            e_slip, h0, h1, _ = _slip_reset(wall_hist, i, h0, h1, 0.0, Ftx, Fty, 0.0, vcx, vcy, 0.0, gt, ks, dt)
-            diss += e_slip
-        diss += (gn * vn * vn + gt * (vcx * vcx + vcy * vcy)) * dt
-        elastic += 0.5 * kn * ov * ov + 0.5 * ks * (h0 * h0 + h1 * h1)
-        f[i, 0] += Ftx
-        f[i, 1] += Fty
-        f[i, 2] += Fn
-        # torque of the floor's tangential force at (-r z): (-r z) x Ft
-        tq[i, 0] += ri * Fty
-        tq[i, 1] -= ri * Ftx
-    return elastic, diss
+def _twist_dashpot(tq, w, i, j, nx, ny, nz, gtw, dt):
+    """Optional bond twist dashpot on the relative spin about the axis (LAMMPS bpm/rotational's gamma_t = 2 gtw);
+    adds its torques and returns the energy it dissipates this step [J]."""
+    dwn = (w[j, 0] - w[i, 0]) * nx + (w[j, 1] - w[i, 1]) * ny + (w[j, 2] - w[i, 2]) * nz
+    T = gtw * dwn
+    tq[i, 0] += T * nx
+    tq[i, 1] += T * ny
+    tq[i, 2] += T * nz
+    tq[j, 0] -= T * nx
+    tq[j, 1] -= T * ny
+    tq[j, 2] -= T * nz
+    return gtw * dwn * dwn * dt
 
 
 @njit(cache=True, nogil=True, fastmath=_FM)
@@ -471,6 +304,9 @@ def compute_forces(x, v, w, f, tq, rad, mass, inertia, active, Lx, Ly, g, mu, ks
                    b_r0, b_F, b_hist, b_state, b_kn, b_gn, b_gt, b_gtw, b_step, rule,
                    wall_hist, damp_global, dt, step, ncont, acc):
     """Contact, bond, floor and gravity forces at the current state, with the energy accounting.
+
+    One function, longer than the 80-line rule: split into helpers (contact, bond, floor) it ran 2-3 times
+    slower (numba's inlined helpers and tuple returns cost the loop its optimisations; measured 2026-12-16).
 
     Writes ``f``, ``tq`` and ``ncont`` (contacts plus intact bonds of each grain), sets
     ``acc[ACC_ELASTIC]`` to the elastic energy now and adds this step's dissipation and bond releases.
@@ -526,24 +362,178 @@ def compute_forces(x, v, w, f, tq, rad, mass, inertia, active, Lx, Ly, g, mu, ks
             vtx = vcx - vn * nx
             vty = vcy - vn * ny
             vtz = vcz - vn * nz
+            vt2 = vtx * vtx + vty * vty + vtz * vtz
+            ncont[i] += 1
+            ncont[j] += 1
             if bonded:
-                e_el, e_d, e_rel, touching = _bond_pair(
-                    f, tq, w, nb_hist, k, bid, i, j, ri, rj, r, rsum, nx, ny, nz, vn, vtx, vty, vtz, mu, kstar, dt,
-                    step, nb_kn, nb_gn, nb_gt, b_r0, b_F, b_hist, b_state, b_kn, b_gn, b_gt, b_gtw, b_step, rule,
-                    acc)
-                released += e_rel
-            else:
-                e_el, e_d = _contact_pair(f, tq, nb_hist, k, i, j, ri, rj, nx, ny, nz, rsum - r, vn, vtx, vty, vtz,
-                                          nb_kn[k], nb_gn[k], nb_gt[k], mu, kstar, dt)
-                touching = True
-            elastic += e_el
-            diss += e_d
-            if touching:
-                ncont[i] += 1
-                ncont[j] += 1
-    e_el, e_d = _floor_forces(x, v, w, f, tq, rad, mass, active, mu, kstar, E, zeta_n, zeta_t, wall_hist, dt, ncont)
-    elastic += e_el
-    diss += e_d
+                kn = b_kn[bid]
+                ks = kn / kstar
+                gn = b_gn[bid]
+                gt = b_gt[bid]
+                _tangent_update(b_hist, bid, nx, ny, nz, vtx, vty, vtz, dt)
+                h0 = b_hist[bid, 0]
+                h1 = b_hist[bid, 1]
+                h2 = b_hist[bid, 2]
+                stretch = r - b_r0[bid]
+                tension = kn * stretch  # > 0 in tension
+                hs = math.sqrt(h0 * h0 + h1 * h1 + h2 * h2)
+                shear = ks * hs
+                Fmax = b_F[bid]
+                broken = BOND_INTACT
+                if rule == RULE_INDEPENDENT:
+                    if tension > Fmax or shear > Fmax:
+                        broken = BOND_BROKEN_TENSION if tension / Fmax >= shear / Fmax else BOND_BROKEN_SHEAR
+                else:
+                    if tension / Fmax + shear / Fmax >= 1.0:
+                        broken = BOND_BROKEN_TENSION if tension >= shear else BOND_BROKEN_SHEAR
+                if broken == BOND_INTACT:
+                    Fn = -tension - gn * vn
+                    Ftx = -ks * h0 - gt * vtx
+                    Fty = -ks * h1 - gt * vty
+                    Ftz = -ks * h2 - gt * vtz
+                    elastic += 0.5 * kn * stretch * stretch + 0.5 * ks * hs * hs
+                    diss += (gn * vn * vn + gt * vt2) * dt
+                    _apply_pair(f, tq, i, j, ri, rj, nx, ny, nz, Fn, Ftx, Fty, Ftz)
+                    if b_gtw[bid] > 0.0:
+                        diss += _twist_dashpot(tq, w, i, j, nx, ny, nz, b_gtw[bid], dt)
+                    continue
+                # the bond breaks now: its stored energy is released; a compressed pair goes on as a contact
+                b_state[bid] = broken
+                b_step[bid] = step
+                if broken == BOND_BROKEN_TENSION:
+                    acc[ACC_BREAK_T] += 1.0
+                else:
+                    acc[ACC_BREAK_S] += 1.0
+                e_bond = 0.5 * kn * stretch * stretch + 0.5 * ks * hs * hs
+                if r < rsum:
+                    # PFC contact-bond rule: a compressed pair keeps its shear force up to the Coulomb limit
+                    ov = rsum - r
+                    cap = mu * nb_kn[k] * ov
+                    scale = 1.0 if shear <= cap else cap / shear
+                    nb_hist[k, 0] = h0 * scale
+                    nb_hist[k, 1] = h1 * scale
+                    nb_hist[k, 2] = h2 * scale
+                    # released = bond energy minus what the contact springs now store
+                    e_bond -= 0.5 * nb_kn[k] * (ov * ov + hs * hs * scale * scale / kstar)
+                else:
+                    nb_hist[k, 0] = 0.0
+                    nb_hist[k, 1] = 0.0
+                    nb_hist[k, 2] = 0.0
+                    ncont[i] -= 1
+                    ncont[j] -= 1
+                released += e_bond
+                if r >= rsum:
+                    continue
+                # the history already holds this step's displacement: apply the contact force directly
+                kn = nb_kn[k]
+                ks = kn / kstar
+                ov = rsum - r
+                Fn = kn * ov - nb_gn[k] * vn
+                h0 = nb_hist[k, 0]
+                h1 = nb_hist[k, 1]
+                h2 = nb_hist[k, 2]
+                Ftx = -ks * h0 - nb_gt[k] * vtx
+                Fty = -ks * h1 - nb_gt[k] * vty
+                Ftz = -ks * h2 - nb_gt[k] * vtz
+                elastic += 0.5 * kn * ov * ov + 0.5 * ks * (h0 * h0 + h1 * h1 + h2 * h2)
+                diss += (nb_gn[k] * vn * vn + nb_gt[k] * vt2) * dt
+                _apply_pair(f, tq, i, j, ri, rj, nx, ny, nz, Fn, Ftx, Fty, Ftz)
+                continue
+            # ordinary frictional contact (linear spring-dashpot, incremental tangential spring, Coulomb cap)
+            kn = nb_kn[k]
+            ks = kn / kstar
+            gn = nb_gn[k]
+            gt = nb_gt[k]
+            ov = rsum - r
+            Fn = kn * ov - gn * vn
+            _tangent_update(nb_hist, k, nx, ny, nz, vtx, vty, vtz, dt)
+            h0 = nb_hist[k, 0]
+            h1 = nb_hist[k, 1]
+            h2 = nb_hist[k, 2]
+            Ftx = -ks * h0 - gt * vtx
+            Fty = -ks * h1 - gt * vty
+            Ftz = -ks * h2 - gt * vtz
+            Ft2 = Ftx * Ftx + Fty * Fty + Ftz * Ftz
+            cap = mu * abs(Fn)
+            htr2 = h0 * h0 + h1 * h1 + h2 * h2
+            if Ft2 > cap * cap:
+                sc = cap / math.sqrt(Ft2)
+                Ftx *= sc
+                Fty *= sc
+                Ftz *= sc
+                # slip: the spring is reset so that spring + dashpot = the Coulomb force (as LAMMPS does);
+                # the dissipated energy is the trapezoidal work of the spring force over the slip s,
+                # 0.5 ks (h_old + h_new) . s, which is exact for steady sliding and zero for mu = 0
+                ox = h0 - vtx * dt
+                oy = h1 - vty * dt
+                oz = h2 - vtz * dt
+                n0 = -(Ftx + gt * vtx) / ks
+                n1 = -(Fty + gt * vty) / ks
+                n2 = -(Ftz + gt * vtz) / ks
+                diss += 0.5 * ks * ((ox + n0) * (h0 - n0) + (oy + n1) * (h1 - n1) + (oz + n2) * (h2 - n2))
+                h0 = n0
+                h1 = n1
+                h2 = n2
+                nb_hist[k, 0] = h0
+                nb_hist[k, 1] = h1
+                nb_hist[k, 2] = h2
+                htr2 = h0 * h0 + h1 * h1 + h2 * h2
+            diss += (gn * vn * vn + gt * vt2) * dt
+            elastic += 0.5 * kn * ov * ov + 0.5 * ks * htr2
+            _apply_pair(f, tq, i, j, ri, rj, nx, ny, nz, Fn, Ftx, Fty, Ftz)
+    # floor at z = 0: a contact with an immovable half-space, stiffness of the grain's own diameter
+    for i in range(n):
+        if not active[i]:
+            continue
+        ri = rad[i]
+        ov = ri - x[i, 2]
+        if ov <= 0.0:
+            if wall_hist[i, 0] != 0.0 or wall_hist[i, 1] != 0.0:
+                diss += 0.25 * math.pi * E * ri / kstar * (wall_hist[i, 0] ** 2 + wall_hist[i, 1] ** 2)
+            wall_hist[i, 0] = 0.0
+            wall_hist[i, 1] = 0.0
+            wall_hist[i, 2] = 0.0
+            continue
+        ncont[i] += 1
+        kn = 0.5 * math.pi * E * ri
+        ks = kn / kstar
+        gn = 2.0 * zeta_n * math.sqrt(mass[i] * kn)
+        gt = 2.0 * zeta_t * math.sqrt(mass[i] * ks)
+        # surface velocity of the grain at its lowest point: v + w x (-r z)
+        vcx = v[i, 0] - ri * w[i, 1]
+        vcy = v[i, 1] + ri * w[i, 0]
+        vn = v[i, 2]
+        _tangent_update(wall_hist, i, 0.0, 0.0, 1.0, vcx, vcy, 0.0, dt)
+        Fn = kn * ov - gn * vn
+        h0 = wall_hist[i, 0]
+        h1 = wall_hist[i, 1]
+        Ftx = -ks * h0 - gt * vcx
+        Fty = -ks * h1 - gt * vcy
+        Ft2 = Ftx * Ftx + Fty * Fty
+        cap = mu * abs(Fn)
+        htr2 = h0 * h0 + h1 * h1
+        if Ft2 > cap * cap:
+            sc = cap / math.sqrt(Ft2)
+            Ftx *= sc
+            Fty *= sc
+            ox = h0 - vcx * dt
+            oy = h1 - vcy * dt
+            n0 = -(Ftx + gt * vcx) / ks
+            n1 = -(Fty + gt * vcy) / ks
+            diss += 0.5 * ks * ((ox + n0) * (h0 - n0) + (oy + n1) * (h1 - n1))
+            h0 = n0
+            h1 = n1
+            wall_hist[i, 0] = h0
+            wall_hist[i, 1] = h1
+            htr2 = h0 * h0 + h1 * h1
+        diss += (gn * vn * vn + gt * (vcx * vcx + vcy * vcy)) * dt
+        elastic += 0.5 * kn * ov * ov + 0.5 * ks * htr2
+        f[i, 0] += Ftx
+        f[i, 1] += Fty
+        f[i, 2] += Fn
+        # torque of the floor's tangential force at (-r z): (-r z) x Ft
+        tq[i, 0] += ri * Fty
+        tq[i, 1] -= ri * Ftx
     if damp_global > 0.0:
         for i in range(n):
             if not active[i]:
