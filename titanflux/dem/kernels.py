@@ -77,23 +77,10 @@ def pair_diameter(ri, rj):
     return 4.0 * ri * rj / (ri + rj)
 
 
-@njit(cache=True, nogil=True, fastmath=_FM)
-def build_neighbours(x, rad, mass, active, Lx, Ly, zcell, skin, E, zeta_n, zeta_t, kstar,
-                     bp_start, bp_other, bp_id,
-                     old_start, old_j, old_hist,
-                     nb_start, nb_j, nb_hist, nb_bond, nb_kn, nb_gn, nb_gt):
-    """Half neighbour list (j > i) from a cell list; transfers tangential histories from the old list.
-
-    Cells are at least ``2 r_max + skin`` wide, so every pair closer than ``r_i + r_j + skin`` lies in
-    adjacent cells. Grains above the top cell layer are binned into it (clamping only adds candidates).
-    Per-entry constants: ``kn = pi E d_c/4`` (the bond law of supplement S1 with the pair diameter
-    ``d_c``, :func:`pair_diameter`), dashpots ``g = 2 zeta sqrt(m_eff k)``.
-
-    Returns
-    -------
-    int
-        Number of entries written, or ``-needed`` if ``nb_j`` is too small.
-    """
+@njit(cache=True, nogil=True, inline="always", fastmath=_FM)
+def _bin_cells(x, rad, active, Lx, Ly, zcell, skin):
+    """Cell list of the active grains: cells at least ``2 r_max + skin`` wide; grains above the top layer
+    go into it. Returns ``(head, nxt, cx, cy, cz, ncx, ncy, ncz)`` (linked lists per cell)."""
     n = x.shape[0]
     rmax = 0.0
     for i in range(n):
@@ -123,11 +110,109 @@ def build_neighbours(x, rad, mass, active, Lx, Ly, zcell, skin, E, zeta_n, zeta_
         cell = (c * ncy + b) * ncx + a
         nxt[i] = head[cell]
         head[cell] = i
+    return head, nxt, cx, cy, cz, ncx, ncy, ncz
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _push(cand, ncand, j):
+    """Append ``j`` to the growable candidate buffer; returns the (possibly new) buffer."""
+    if ncand == cand.shape[0]:
+        bigger = np.empty(2 * ncand, dtype=np.int64)
+        bigger[:ncand] = cand
+        cand = bigger
+    cand[ncand] = j
+    return cand
+
+
+@njit(cache=True, nogil=True, inline="always", fastmath=_FM)
+def _candidates(i, x, rad, active, Lx, Ly, skin, head, nxt, cx, cy, cz, ncx, ncy, ncz, bp_start, bp_other, cand):
+    """Partners ``j > i`` of grain ``i`` closer than ``r_i + r_j + skin`` in the adjacent cells, plus its
+    bonded partners whatever their distance, sorted (the list does not depend on the traversal order).
+    Returns ``(sorted candidates, buffer)``."""
     # distinct neighbour cell offsets along each axis (fewer than 3 cells: no duplicates)
-    offx = np.empty(3, dtype=np.int64)
-    offy = np.empty(3, dtype=np.int64)
     nox = min(3, ncx)
     noy = min(3, ncy)
+    offx = np.empty(3, dtype=np.int64)
+    offy = np.empty(3, dtype=np.int64)
+    for q in range(nox):
+        offx[q] = (cx[i] + q - 1) % ncx if ncx >= 3 else q
+    for q in range(noy):
+        offy[q] = (cy[i] + q - 1) % ncy if ncy >= 3 else q
+    ncand = 0
+    for c in range(max(0, cz[i] - 1), min(ncz, cz[i] + 2)):
+        for qb in range(noy):
+            for qa in range(nox):
+                j = head[(c * ncy + offy[qb]) * ncx + offx[qa]]
+                while j >= 0:
+                    if j > i:
+                        dx = _min_image(x[j, 0] - x[i, 0], Lx)
+                        dy = _min_image(x[j, 1] - x[i, 1], Ly)
+                        dz = x[j, 2] - x[i, 2]
+                        lim = rad[i] + rad[j] + skin
+                        if dx * dx + dy * dy + dz * dz < lim * lim:
+                            cand = _push(cand, ncand, j)
+                            ncand += 1
+                    j = nxt[j]
+    for q in range(bp_start[i], bp_start[i + 1]):
+        j = bp_other[q]
+        if j > i and active[j]:
+            found = False
+            for s in range(ncand):
+                if cand[s] == j:
+                    found = True
+                    break
+            if not found:
+                cand = _push(cand, ncand, j)
+                ncand += 1
+    return np.sort(cand[:ncand]), cand
+
+
+@njit(cache=True, nogil=True, inline="always", fastmath=_FM)
+def _write_entry(m, i, j, rad, mass, E, zeta_n, zeta_t, kstar, bp_start, bp_other, bp_id, old_start, old_j,
+                 old_hist, nb_j, nb_hist, nb_bond, nb_kn, nb_gn, nb_gt):
+    """Neighbour entry ``m`` = pair (i, j): its bond id, constants and the tangential history it had."""
+    nb_j[m] = j
+    bid = -1
+    for q in range(bp_start[i], bp_start[i + 1]):
+        if bp_other[q] == j:
+            bid = bp_id[q]
+            break
+    nb_bond[m] = bid
+    kn = 0.25 * math.pi * E * pair_diameter(rad[i], rad[j])
+    meff = mass[i] * mass[j] / (mass[i] + mass[j])
+    nb_kn[m] = kn
+    nb_gn[m] = 2.0 * zeta_n * math.sqrt(meff * kn)
+    nb_gt[m] = 2.0 * zeta_t * math.sqrt(meff * kn / kstar)
+    nb_hist[m, 0] = 0.0
+    nb_hist[m, 1] = 0.0
+    nb_hist[m, 2] = 0.0
+    for q in range(old_start[i], old_start[i + 1]):
+        if old_j[q] == j:
+            nb_hist[m, 0] = old_hist[q, 0]
+            nb_hist[m, 1] = old_hist[q, 1]
+            nb_hist[m, 2] = old_hist[q, 2]
+            break
+
+
+@njit(cache=True, nogil=True, fastmath=_FM)
+def build_neighbours(x, rad, mass, active, Lx, Ly, zcell, skin, E, zeta_n, zeta_t, kstar,
+                     bp_start, bp_other, bp_id,
+                     old_start, old_j, old_hist,
+                     nb_start, nb_j, nb_hist, nb_bond, nb_kn, nb_gn, nb_gt):
+    """Half neighbour list (j > i) from a cell list; transfers tangential histories from the old list.
+
+    Cells are at least ``2 r_max + skin`` wide, so every pair closer than ``r_i + r_j + skin`` lies in
+    adjacent cells. Grains above the top cell layer are binned into it (clamping only adds candidates).
+    Per-entry constants: ``kn = pi E d_c/4`` (the bond law of supplement S1 with the pair diameter
+    ``d_c``, :func:`pair_diameter`), dashpots ``g = 2 zeta sqrt(m_eff k)``.
+
+    Returns
+    -------
+    int
+        Number of entries written, or ``-needed`` if ``nb_j`` is too small.
+    """
+    n = x.shape[0]
+    head, nxt, cx, cy, cz, ncx, ncy, ncz = _bin_cells(x, rad, active, Lx, Ly, zcell, skin)
     cap = nb_j.shape[0]
     m = 0
     need = 0
@@ -136,74 +221,14 @@ def build_neighbours(x, rad, mass, active, Lx, Ly, zcell, skin, E, zeta_n, zeta_
         nb_start[i] = m
         if not active[i]:
             continue
-        for q in range(nox):
-            offx[q] = (cx[i] + q - 1) % ncx if ncx >= 3 else q
-        for q in range(noy):
-            offy[q] = (cy[i] + q - 1) % ncy if ncy >= 3 else q
-        ncand = 0
-        for c in range(max(0, cz[i] - 1), min(ncz, cz[i] + 2)):
-            for qb in range(noy):
-                for qa in range(nox):
-                    j = head[(c * ncy + offy[qb]) * ncx + offx[qa]]
-                    while j >= 0:
-                        if j > i:
-                            dx = _min_image(x[j, 0] - x[i, 0], Lx)
-                            dy = _min_image(x[j, 1] - x[i, 1], Ly)
-                            dz = x[j, 2] - x[i, 2]
-                            lim = rad[i] + rad[j] + skin
-                            if dx * dx + dy * dy + dz * dz < lim * lim:
-                                if ncand == cand.shape[0]:
-                                    bigger = np.empty(2 * ncand, dtype=np.int64)
-                                    bigger[:ncand] = cand
-                                    cand = bigger
-                                cand[ncand] = j
-                                ncand += 1
-                        j = nxt[j]
-        # bonded partners must stay listed whatever their distance
-        for q in range(bp_start[i], bp_start[i + 1]):
-            j = bp_other[q]
-            if j > i and active[j]:
-                found = False
-                for s in range(ncand):
-                    if cand[s] == j:
-                        found = True
-                        break
-                if not found:
-                    if ncand == cand.shape[0]:
-                        bigger = np.empty(2 * ncand, dtype=np.int64)
-                        bigger[:ncand] = cand
-                        cand = bigger
-                    cand[ncand] = j
-                    ncand += 1
-        # sort candidates so the list does not depend on the cell traversal order
-        cs = np.sort(cand[:ncand])
-        for s in range(ncand):
-            j = cs[s]
+        cs, cand = _candidates(i, x, rad, active, Lx, Ly, skin, head, nxt, cx, cy, cz, ncx, ncy, ncz,
+                               bp_start, bp_other, cand)
+        for s in range(cs.shape[0]):
             if m >= cap:
                 need += 1
                 continue
-            nb_j[m] = j
-            bid = -1
-            for q in range(bp_start[i], bp_start[i + 1]):
-                if bp_other[q] == j:
-                    bid = bp_id[q]
-                    break
-            nb_bond[m] = bid
-            dc = pair_diameter(rad[i], rad[j])
-            kn = 0.25 * math.pi * E * dc
-            meff = mass[i] * mass[j] / (mass[i] + mass[j])
-            nb_kn[m] = kn
-            nb_gn[m] = 2.0 * zeta_n * math.sqrt(meff * kn)
-            nb_gt[m] = 2.0 * zeta_t * math.sqrt(meff * kn / kstar)
-            nb_hist[m, 0] = 0.0
-            nb_hist[m, 1] = 0.0
-            nb_hist[m, 2] = 0.0
-            for q in range(old_start[i], old_start[i + 1]):
-                if old_j[q] == j:
-                    nb_hist[m, 0] = old_hist[q, 0]
-                    nb_hist[m, 1] = old_hist[q, 1]
-                    nb_hist[m, 2] = old_hist[q, 2]
-                    break
+            _write_entry(m, i, cs[s], rad, mass, E, zeta_n, zeta_t, kstar, bp_start, bp_other, bp_id,
+                         old_start, old_j, old_hist, nb_j, nb_hist, nb_bond, nb_kn, nb_gn, nb_gt)
             m += 1
     nb_start[n] = m
     if need > 0:
@@ -258,12 +283,30 @@ def _apply_pair(f, tq, i, j, ri, rj, nx, ny, nz, Fn, Ftx, Fty, Ftz):
     tq[j, 2] -= rj * czv
 
 
+@njit(cache=True, nogil=True, inline="always", fastmath=_FM)
+def _twist_dashpot(tq, w, i, j, nx, ny, nz, gtw, dt):
+    """Optional bond twist dashpot on the relative spin about the axis (LAMMPS bpm/rotational's gamma_t = 2 gtw);
+    adds its torques and returns the energy it dissipates this step [J]."""
+    dwn = (w[j, 0] - w[i, 0]) * nx + (w[j, 1] - w[i, 1]) * ny + (w[j, 2] - w[i, 2]) * nz
+    T = gtw * dwn
+    tq[i, 0] += T * nx
+    tq[i, 1] += T * ny
+    tq[i, 2] += T * nz
+    tq[j, 0] -= T * nx
+    tq[j, 1] -= T * ny
+    tq[j, 2] -= T * nz
+    return gtw * dwn * dwn * dt
+
+
 @njit(cache=True, nogil=True, fastmath=_FM)
 def compute_forces(x, v, w, f, tq, rad, mass, inertia, active, Lx, Ly, g, mu, kstar, E, zeta_n, zeta_t,
                    nb_start, nb_j, nb_hist, nb_bond, nb_kn, nb_gn, nb_gt,
-                   b_r0, b_F, b_hist, b_state, b_kn, b_gn, b_gt, b_step, rule,
+                   b_r0, b_F, b_hist, b_state, b_kn, b_gn, b_gt, b_gtw, b_step, rule,
                    wall_hist, damp_global, dt, step, ncont, acc):
     """Contact, bond, floor and gravity forces at the current state, with the energy accounting.
+
+    One function, longer than the 80-line rule: split into helpers (contact, bond, floor) it ran 2-3 times
+    slower (numba's inlined helpers and tuple returns cost the loop its optimisations; measured 2026-12-16).
 
     Writes ``f``, ``tq`` and ``ncont`` (contacts plus intact bonds of each grain), sets
     ``acc[ACC_ELASTIC]`` to the elastic energy now and adds this step's dissipation and bond releases.
@@ -351,6 +394,8 @@ def compute_forces(x, v, w, f, tq, rad, mass, inertia, active, Lx, Ly, g, mu, ks
                     elastic += 0.5 * kn * stretch * stretch + 0.5 * ks * hs * hs
                     diss += (gn * vn * vn + gt * vt2) * dt
                     _apply_pair(f, tq, i, j, ri, rj, nx, ny, nz, Fn, Ftx, Fty, Ftz)
+                    if b_gtw[bid] > 0.0:
+                        diss += _twist_dashpot(tq, w, i, j, nx, ny, nz, b_gtw[bid], dt)
                     continue
                 # the bond breaks now: its stored energy is released; a compressed pair goes on as a contact
                 b_state[bid] = broken
@@ -607,7 +652,7 @@ def run_steps(nsteps, step0, dt, x, v, w, f, tq, rad, mass, inertia, active, fix
               x_ref, bp_start, bp_other, bp_id,
               nb_start, nb_j, nb_hist, nb_bond, nb_kn, nb_gn, nb_gt,
               old_start, old_j, old_hist,
-              b_r0, b_F, b_hist, b_state, b_kn, b_gn, b_gt, b_step, rule,
+              b_r0, b_F, b_hist, b_state, b_kn, b_gn, b_gt, b_gtw, b_step, rule,
               wall_hist, damp_global, ncont, ncont_prev, v_lift, lift_step,
               acc, e_ref, e_tol, check_every, status):
     """Advance ``nsteps`` velocity-Verlet steps (Verlet 1967; supplement eq. S10).
@@ -658,7 +703,7 @@ def run_steps(nsteps, step0, dt, x, v, w, f, tq, rad, mass, inertia, active, fix
             acc[ACC_REBUILDS] += 1.0
         compute_forces(x, v, w, f, tq, rad, mass, inertia, active, Lx, Ly, g, mu, kstar, E, zeta_n, zeta_t,
                        nb_start, nb_j, nb_hist, nb_bond, nb_kn, nb_gn, nb_gt,
-                       b_r0, b_F, b_hist, b_state, b_kn, b_gn, b_gt, b_step, rule,
+                       b_r0, b_F, b_hist, b_state, b_kn, b_gn, b_gt, b_gtw, b_step, rule,
                        wall_hist, damp_global, dt, step, ncont, acc)
         ke, pe = _kick_energies(x, v, w, f, tq, mass, inertia, active, fixed, half, g, ncont, ncont_prev,
                                 v_lift, lift_step, step)
