@@ -57,13 +57,13 @@ def main(argv=None) -> int:
         if not args.input:
             write_tam_like(src, interval_s=86400.0, n_years=1.0, seed=0, progress=False)
         results = {}
-        for name in args.tables:
+        for k, name in enumerate(args.tables):  # a name or a path
             table = load_threshold_table(name)
             v = table.lookup(env.d_mean, beta=env.beta_splash) if table.beta is not None else table.lookup(env.d_mean)
             ds = open_gcm(src)
-            write_flux(compute_flux(ds, thresholds=table, env=env), tmp / f"flux_{name}.nc", progress=False)
+            write_flux(compute_flux(ds, thresholds=table, env=env), tmp / f"flux_{k}.nc", progress=False)
             ds.close()
-            with open_flux(tmp / f"flux_{name}.nc") as fx:
+            with open_flux(tmp / f"flux_{k}.nc") as fx:
                 clim = climatology(fx, dunes=False).load()
             results[name] = (v, _numbers(clim))
     a, b = args.tables

@@ -58,12 +58,14 @@ def test_splash_parameters_validation(kwargs, match):
         S.SplashParameters(**kwargs)
 
 
-def test_default_coefficients_are_provisional_and_named_sets_selectable():
-    # the default stays the provisional set: the shipped threshold tables were made with it
-    assert DEFAULT_SET == "provisional"
-    assert (COEF.mu, COEF.a, COEF.b) == (0.13, 0.020, 1.0)
-    assert COEF.provisional is True and "provisional" in COEF.source
-    assert S.SplashCoefficients.named("provisional") == COEF
+def test_default_coefficients_are_the_dem_fit_and_named_sets_selectable():
+    # the default is the DEM fit (issue 10); the placeholders stay selectable and labelled
+    assert DEFAULT_SET == "dem_titan"
+    assert S.SplashCoefficients() == S.SplashCoefficients.named("dem_titan")
+    prov = S.SplashCoefficients.named("provisional")
+    assert (prov.mu, prov.a, prov.b) == (0.13, 0.020, 1.0)
+    assert prov.provisional is True and "provisional" in prov.source
+    assert COEF == S.SplashCoefficients.named("dem_titan") and COEF != prov
     assert set(S.SPLASH_COEFFICIENT_SETS) == {"provisional", *COEFFICIENT_FILES}
     for name, coeffs in S.SPLASH_COEFFICIENT_SETS.items():
         assert S.SplashCoefficients.named(name) is coeffs
@@ -71,7 +73,7 @@ def test_default_coefficients_are_provisional_and_named_sets_selectable():
             assert COEFFICIENT_FILES[name] in coeffs.source and "Reproduce:" in coeffs.source
     # the shipped DEM fit rests on a campaign smaller than issue 10 asks: labelled provisional in its file
     dem = S.SplashCoefficients.named("dem_titan")
-    assert dem.provisional is True and "PROVISIONAL" in dem.source and dem != COEF
+    assert dem.provisional is True and "PROVISIONAL" in dem.source and dem != prov
     with pytest.raises(ValueError, match="provisional"):
         S.SplashCoefficients.named("nonexistent")
     with pytest.raises(ValueError, match="provisional"):
@@ -357,7 +359,10 @@ def test_splashed_number_vanishes_with_the_impact_speed(env):
     if env.beta_splash == 0:
         assert off.N_s[0] > 1.0  # the defect the cut-off removes: a positive limit
     if env is EARTH:
-        assert off.N_s[1] == pytest.approx(9.1, abs=0.1)
+        # the figure the hardening issue reported, with the coefficients of that time (the placeholders)
+        prov = S.SplashCoefficients.named("provisional")
+        old = S.splash_number(v, env.d_mean, A12, env, coeffs=prov, rise_cutoff=False)
+        assert old.N_s[1] == pytest.approx(9.1, abs=0.1)
     sgd = math.sqrt(env.g * env.d_mean)
     assert float(S.splash_number(sgd, env.d_mean, A12, env).N_s) < 0.05
 

@@ -195,23 +195,24 @@ _DEFAULT_VALUES = coefficient_values(DEFAULT_SET)
 class SplashCoefficients:
     """Coefficients mu, a, b of the mean splash speed, eq. (S3).
 
-    The field defaults are the set :data:`titanflux.physics.splash_coefficients.DEFAULT_SET`, ``"provisional"``
-    (the values below). Registered sets are selected by name with :meth:`named` (:data:`SPLASH_COEFFICIENT_SETS`);
-    a DEM fit shipped by ``titanflux dem fit`` registers there with its provenance in ``source``.
+    The field defaults are the set :data:`titanflux.physics.splash_coefficients.DEFAULT_SET`, ``"dem_titan"``:
+    the fit to the project's DEM (docs/physics.md 12.4, ``titanflux/data/splash_coefficients_titan.csv``),
+    labelled provisional there because its campaign is smaller than the paper's. Registered sets are selected
+    by name with :meth:`named` (:data:`SPLASH_COEFFICIENT_SETS`); ``"provisional"`` holds the earlier
+    placeholders mu = 0.13 (COMSALT's alpha_ej = (1 - alpha_R)/2.5 at mean alpha_R = sqrt(0.45) [V-code
+    derived]), a = 0.020 (COMSALT's ``a_splash``, Kok & Renno 2009 [V-code]) and b = 1 (the isolated-grain
+    energy argument of S1 [RECON]).
 
     Attributes
     ----------
     mu : float
-        Fraction of the impactor momentum given to the ejecta [-], >= 0. Default 0.13: COMSALT's
-        alpha_ej = (1 - alpha_R)/2.5 with mean alpha_R = sqrt(0.45) [V-code derived] -- **provisional**.
+        Fraction of the impactor momentum given to the ejecta [-], >= 0 (default: the DEM fit, 0.309).
     a : float
-        Ejecta-number coefficient [-], > 0. Default 0.020: COMSALT's ``a_splash`` (Kok & Renno 2009)
-        [V-code] -- **provisional**.
+        Ejecta-number coefficient [-], > 0 (default: the DEM fit, 0.076).
     b : float
-        Weight of the cohesive term [-], >= 0. Default 1: the isolated-grain energy argument of S1 gives
-        v_s = sqrt(2 (1 - delta) phi/m) exactly [RECON] -- **provisional**.
+        Weight of the cohesive term [-], >= 0 (default: the DEM fit, 1.21).
     provisional : bool
-        True while the values are placeholders (physics.md 10.3).
+        True for the placeholders and for a fit whose file says provisional (physics.md 10.3).
     source : str
         Provenance of the values.
     """
@@ -454,7 +455,7 @@ def mean_splash_speed(v_i, d_i, env: Environment, coeffs: SplashCoefficients = S
     env : Environment
         Planet and bed (g, rho_p, d_mean, d_std, beta_splash, E, N_c, delta).
     coeffs : SplashCoefficients
-        mu, a, b (default: the set ``DEFAULT_SET``, "provisional").
+        mu, a, b (default: the set ``DEFAULT_SET``, "dem_titan").
 
     Returns
     -------
@@ -806,7 +807,7 @@ def splash_number(
     params : SplashParameters
         Table S1 parameters.
     coeffs : SplashCoefficients
-        mu, a, b of S3 (default: the set ``DEFAULT_SET``, "provisional").
+        mu, a, b of S3 (default: the set ``DEFAULT_SET``, "dem_titan").
     rebound_model : {"comola2022", "kok2009"}
         gamma of S9: 2 s/m or 1 s/m (physics.md 10.5).
     E_c : float

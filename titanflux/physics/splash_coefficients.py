@@ -41,10 +41,10 @@ PROVISIONAL = MappingProxyType({
 #: provisional in its file (a campaign smaller than issue 10 asks; docs/physics.md section 12).
 COEFFICIENT_FILES = MappingProxyType({"dem_titan": "splash_coefficients_titan.csv"})
 
-#: The set SplashCoefficients() uses by default. It stays "provisional": the shipped threshold tables
-#: (titanflux/data/thresholds_*.csv) were made with the provisional splash; switching the default means
-#: remaking them (issue 10; docs/physics.md section 12).
-DEFAULT_SET = "provisional"
+#: The set SplashCoefficients() uses by default: the DEM fit "dem_titan" (issue 10; docs/physics.md section 12).
+#: Its file still says provisional (a campaign smaller than issue 10 asks), and so do the threshold tables
+#: made with it (titanflux/data/thresholds_*_simulated.csv). "provisional" (the placeholders) stays selectable.
+DEFAULT_SET = "dem_titan"
 
 
 def read_coefficient_file(path: str | Path | None = None, *, shipped: str | None = None) -> dict:

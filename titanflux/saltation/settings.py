@@ -99,7 +99,7 @@ class SaltationSettings:
     params : SplashParameters
         Table S1 parameters.
     coeffs : SplashCoefficients
-        mu, a, b of S3 (provisional until the DEM fit).
+        mu, a, b of S3 (default: the DEM fit ``dem_titan``, physics.md 10.3).
     E_c : float
         Cohesive energy sink per ejected grain [J] (0, physics.md 2.1).
     magnus_sign_x : float

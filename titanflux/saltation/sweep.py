@@ -245,7 +245,7 @@ def _assemble(config, d, b, results, *, name, command, default_beta, notes) -> T
     source = (
         f"titanflux saltation simulator ({config.splash} splash, {config.profile} profile, "
         f"{config.settings.bed} bed) for the {env.name} preset; splash coefficients mu = {coeffs.mu:g}, "
-        f"a = {coeffs.a:g}, b = {coeffs.b:g} ({'PROVISIONAL, until the DEM fit' if provisional else coeffs.source})"
+        f"a = {coeffs.a:g}, b = {coeffs.b:g} ({'PROVISIONAL: ' if provisional else ''}{coeffs.source})"
     )
     table = ThresholdTable(
         d=d, beta=b, u_star_it=it.reshape(shape) if b is not None else it[:, 0],
