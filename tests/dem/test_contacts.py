@@ -220,3 +220,26 @@ def test_twist_about_the_bond_axis(twist):
         assert s.w[0, 0] - s.w[1, 0] < 1e-3 * 2000.0
         assert s.acc[kernels.ACC_DISSIPATED] == pytest.approx(0.5 * e0, rel=0.02)
         assert s.total_energy() == pytest.approx(e0, rel=0.02)
+
+
+@pytest.mark.parametrize("after_break", ["keep", "reset"])
+def test_a_compressed_bond_broken_in_shear_keeps_or_drops_its_shear(after_break):
+    """A bond under compression sheared to F_phi breaks in shear; the new contact keeps the bond's shear
+    displacement up to the Coulomb cap ("keep", PFC) or starts without history ("reset", LAMMPS)."""
+    F_phi = 5e-6
+    p = DEMParameters(restitution=0.9, friction=0.5, safety=0.05, after_break=after_break)
+    x = np.array([[0.01, 0.01, 0.005], [0.01 + 2 * R * (1 - 1e-4), 0.01, 0.005]])  # overlapping by 1e-4 d
+    s = System(x, [R, R], RHO, BOX, E=E, g=0.0, params=p, v=[[0, 0, 0], [0, 0, 1e-4]],
+               bonds=([0], [1], [F_phi]), fixed=[True, True], overlap_tolerance=0.01)
+    ks = float(bond_stiffness(2 * R, E)) / p.kstar
+    s.run(int(1.2 * F_phi / ks / 1e-4 / s.dt))
+    assert s.bonds_broken == (0, 1)
+    k = int(np.nonzero(s.nb_bond[: s.nb_start[-1]] == 0)[0][0])
+    hist = float(np.linalg.norm(s.nb_hist[k]))
+    if after_break == "keep":
+        cap = p.friction * float(s.nb_kn[k]) * 2 * R * 1e-4  # Coulomb cap of the contact at this overlap
+        assert ks * hist == pytest.approx(cap, rel=0.05)
+    else:
+        assert hist < 0.3 * F_phi / ks  # only the slip since the break
+    with pytest.raises(ValueError, match="after_break"):
+        DEMParameters(after_break="sometimes")

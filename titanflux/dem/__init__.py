@@ -14,7 +14,7 @@ from titanflux.dem.bed import Bed, make_bed
 from titanflux.dem.campaign import campaign_statistics, splash_campaign
 from titanflux.dem.engine import DEMRunError, EnergyBudget, EnergyGrowthError, NonFiniteStateError, System
 from titanflux.dem.fit import SplashFit, fit_splash_coefficients, write_splash_coefficients
-from titanflux.dem.params import BREAK_RULES, DEMParameters
+from titanflux.dem.params import AFTER_BREAK, BREAK_RULES, DEMParameters
 from titanflux.dem.splash import SplashEvent, SplashFrames, splash_event
 
 __all__ = [
@@ -30,6 +30,7 @@ __all__ = [
     "write_splash_coefficients",
     "DEMParameters",
     "BREAK_RULES",
+    "AFTER_BREAK",
     "System",
     "EnergyBudget",
     "DEMRunError",

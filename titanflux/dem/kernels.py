@@ -45,6 +45,10 @@ STATUS_NEIGHBOUR_FULL = 3
 RULE_INDEPENDENT = 0
 RULE_LINEAR_SUM = 1
 
+#: what a compressed pair keeps of a bond that has just broken (names in titanflux.dem.params.AFTER_BREAK)
+AFTER_BREAK_KEEP = 0
+AFTER_BREAK_RESET = 1
+
 #: bond states
 BOND_INTACT = 0
 BOND_BROKEN_TENSION = 1
@@ -301,7 +305,7 @@ def _twist_dashpot(tq, w, i, j, nx, ny, nz, gtw, dt):
 @njit(cache=True, nogil=True, fastmath=_FM)
 def compute_forces(x, v, w, f, tq, rad, mass, inertia, active, Lx, Ly, g, mu, kstar, E, zeta_n, zeta_t,
                    nb_start, nb_j, nb_hist, nb_bond, nb_kn, nb_gn, nb_gt,
-                   b_r0, b_F, b_hist, b_state, b_kn, b_gn, b_gt, b_gtw, b_step, rule,
+                   b_r0, b_F, b_hist, b_state, b_kn, b_gn, b_gt, b_gtw, b_step, rule, after_break,
                    wall_hist, damp_global, dt, step, ncont, acc):
     """Contact, bond, floor and gravity forces at the current state, with the energy accounting.
 
@@ -407,9 +411,12 @@ def compute_forces(x, v, w, f, tq, rad, mass, inertia, active, Lx, Ly, g, mu, ks
                 e_bond = 0.5 * kn * stretch * stretch + 0.5 * ks * hs * hs
                 if r < rsum:
                     # PFC contact-bond rule: a compressed pair keeps its shear force up to the Coulomb limit
+                    # (AFTER_BREAK_KEEP); AFTER_BREAK_RESET starts the contact without history (LAMMPS)
                     ov = rsum - r
                     cap = mu * nb_kn[k] * ov
                     scale = 1.0 if shear <= cap else cap / shear
+                    if after_break == AFTER_BREAK_RESET:
+                        scale = 0.0
                     nb_hist[k, 0] = h0 * scale
                     nb_hist[k, 1] = h1 * scale
                     nb_hist[k, 2] = h2 * scale
@@ -652,7 +659,7 @@ def run_steps(nsteps, step0, dt, x, v, w, f, tq, rad, mass, inertia, active, fix
               x_ref, bp_start, bp_other, bp_id,
               nb_start, nb_j, nb_hist, nb_bond, nb_kn, nb_gn, nb_gt,
               old_start, old_j, old_hist,
-              b_r0, b_F, b_hist, b_state, b_kn, b_gn, b_gt, b_gtw, b_step, rule,
+              b_r0, b_F, b_hist, b_state, b_kn, b_gn, b_gt, b_gtw, b_step, rule, after_break,
               wall_hist, damp_global, ncont, ncont_prev, v_lift, lift_step,
               acc, e_ref, e_tol, check_every, status):
     """Advance ``nsteps`` velocity-Verlet steps (Verlet 1967; supplement eq. S10).
@@ -703,7 +710,7 @@ def run_steps(nsteps, step0, dt, x, v, w, f, tq, rad, mass, inertia, active, fix
             acc[ACC_REBUILDS] += 1.0
         compute_forces(x, v, w, f, tq, rad, mass, inertia, active, Lx, Ly, g, mu, kstar, E, zeta_n, zeta_t,
                        nb_start, nb_j, nb_hist, nb_bond, nb_kn, nb_gn, nb_gt,
-                       b_r0, b_F, b_hist, b_state, b_kn, b_gn, b_gt, b_gtw, b_step, rule,
+                       b_r0, b_F, b_hist, b_state, b_kn, b_gn, b_gt, b_gtw, b_step, rule, after_break,
                        wall_hist, damp_global, dt, step, ncont, acc)
         ke, pe = _kick_energies(x, v, w, f, tq, mass, inertia, active, fixed, half, g, ncont, ncont_prev,
                                 v_lift, lift_step, step)

@@ -17,10 +17,17 @@ from titanflux.dem import kernels
 __all__ = [
     "DEMParameters",
     "BREAK_RULES",
+    "AFTER_BREAK",
     "damping_ratio",
     "restitution_from_damping",
     "critical_time_step",
 ]
+
+#: What a compressed pair keeps of a bond that has just broken (name -> kernel code; docs/physics.md 12.1).
+AFTER_BREAK = MappingProxyType({
+    "keep": kernels.AFTER_BREAK_KEEP,  # the new contact keeps the bond's shear displacement, Coulomb-capped (PFC)
+    "reset": kernels.AFTER_BREAK_RESET,  # the new contact starts without tangential history (LAMMPS)
+})
 
 #: Bond break rules (name -> kernel code). "independent": the Potyondy & Cundall (2004) contact bond used by
 #: PFC and by supplement S2, breaking when the tensile force or the shear force exceeds F_phi, each on its
@@ -111,6 +118,10 @@ class DEMParameters:
     energy_tolerance : float
         A run stops when the energy balance has grown by more than this fraction of the reference energy
         (the impact energy in a splash). Default 0.02.
+    after_break : str
+        Key of :data:`AFTER_BREAK`: what a compressed pair keeps when its bond breaks. Default "keep": the
+        new frictional contact carries the bond's shear displacement, capped at Coulomb (Potyondy & Cundall
+        2004, PFC's contact bond). "reset": it starts without tangential history, as in LAMMPS (12.7).
     twist_damping : float
         Dashpot on the relative spin of two bonded grains about the bond axis, in units of the bond's
         tangential dashpot times the squared pair radius (``gamma_tw = twist_damping gamma_t R^2``,
@@ -129,6 +140,7 @@ class DEMParameters:
     skin: float = 0.1
     energy_tolerance: float = 0.02
     twist_damping: float = 0.0
+    after_break: str = "keep"
 
     def __post_init__(self) -> None:
         for name in ("restitution", "friction", "kstar", "tangential_damping", "safety", "skin",
@@ -150,6 +162,8 @@ class DEMParameters:
             raise ValueError(f"DEMParameters.safety must lie in (0, 1], got {self.safety!r}")
         if not 0.0 < self.skin <= 1.0:
             raise ValueError(f"DEMParameters.skin must lie in (0, 1] mean diameters, got {self.skin!r}")
+        if self.after_break not in AFTER_BREAK:
+            raise ValueError(f"DEMParameters.after_break must be one of {sorted(AFTER_BREAK)}, got {self.after_break!r}")
         if self.twist_damping < 0.0:
             raise ValueError(f"DEMParameters.twist_damping must be >= 0, got {self.twist_damping!r}")
         if not self.energy_tolerance > 0.0:
@@ -164,6 +178,11 @@ class DEMParameters:
     def zeta_t(self) -> float:
         """Tangential damping ratio."""
         return self.tangential_damping * self.zeta_n
+
+    @property
+    def after_break_code(self) -> int:
+        """Kernel code of the after-break rule."""
+        return AFTER_BREAK[self.after_break]
 
     @property
     def rule_code(self) -> int:
