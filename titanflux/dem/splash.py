@@ -357,9 +357,10 @@ def _run_splash(sysm: System, bed: Bed, n: int, e_in: float, pe0: float, info: d
     bonded grains), it leaves at a vertical speed of at least v_thr = sqrt(2 g <d>) (enough to rise one mean
     diameter) on a path whose apex is at least one mean diameter above the surface. It is taken out of the
     run, with its lift-off velocity, once it is 0.1 <d> clear of every grain of the bed (collisions between
-    flying grains are neglected). The run ends when no
-    such grain is left, every grain is slower than :data:`STOP_SPEED` x v_thr and the elastic energy is back
-    within m g <d> of its value before the impact: no grain can then splash another.
+    flying grains are neglected). The run ends when every grain is slower than :data:`STOP_SPEED` x v_thr and
+    the elastic energy is back within m g <d> of its value before the impact: no grain can then splash
+    another. Grains then still rising freely on such a path (not yet clear of the bed) count as splashed, with
+    their lift-off velocity, as at the time limit.
     """
     dm = bed.d_mean
     g = sysm.g
@@ -400,10 +401,11 @@ def _run_splash(sysm: System, bed: Bed, n: int, e_in: float, pe0: float, info: d
                 xx[gone] = retired_pos[gone] + launch[gone] * tt[:, None] + np.outer(0.5 * tt * tt, [0, 0, -g])
             frames_x.append(xx.astype(np.float32))
             frames_s.append(np.linalg.norm(sysm.v, axis=1).astype(np.float32))
-        if cands:
-            continue
         speed = np.sqrt((sysm.v[sysm.active] ** 2).sum(axis=1))
         if speed.max(initial=0.0) < STOP_SPEED * v_thr and float(sysm.acc[0]) - el0 < e_grain:
+            # settled; grains still rising freely on a path that clears one <d> count as splashed below (the
+            # rule at the time limit): on Titan a grain launched just above v_thr takes tens of ms to rise
+            # clear of its neighbours, and nothing left in the bed is fast enough to hit it
             converged = True
             break
     # grains still rising freely high enough at the end count as splashed
