@@ -317,7 +317,7 @@ def _two_sample(a, b):
 
 
 def compare(n_impacts=30, *, quick=False, v_i=1.0, alpha_deg=12.0, F_phi=2e-5, seed=11, t_end=None, verbose=True,
-            twist_damping=1.0, free_twist=True):
+            twist_damping=1.0, free_twist=True, after_break="keep"):
     """Run both engines on ``n_impacts`` impacts; returns the per-engine statistics and the table text.
 
     Both engines get the bond twist dashpot ``twist_damping`` (DEMParameters.twist_damping; LAMMPS's bond
@@ -330,8 +330,8 @@ def compare(n_impacts=30, *, quick=False, v_i=1.0, alpha_deg=12.0, F_phi=2e-5, s
     env = Titan()
     size, depth = ((6, 5), 5) if quick else ((14, 7), 8)
     bed = make_bed(env, size=size, depth=depth, seed=seed)
-    params = DEMParameters(break_rule="linear_sum", twist_damping=float(twist_damping))
-    params_free = DEMParameters(break_rule="linear_sum")
+    params = DEMParameters(break_rule="linear_sum", twist_damping=float(twist_damping), after_break=after_break)
+    params_free = DEMParameters(break_rule="linear_sum", after_break=after_break)
     t_end = (0.004 if quick else 0.012) if t_end is None else float(t_end)
     every = 200
     runs = [("lammps", run_lammps, params), ("titanflux", run_titanflux, params)]
@@ -407,6 +407,8 @@ def main(argv=None) -> int:
                          "LAMMPS's bpm/rotational misbehaves)")
     ap.add_argument("--no-free-twist", dest="free_twist", action="store_false",
                     help="skip the third run (the titanflux DEM without the twist dashpot)")
+    ap.add_argument("--after-break", dest="after_break", default="keep",
+                    help="the DEM's after-break rule (DEMParameters.after_break: keep = PFC, reset = as LAMMPS)")
     ap.add_argument("--twist-check", dest="twist_check", action="store_true",
                     help="only the two-grain free-twist check (with --twist-damping 0 and with the dashpot)")
     ap.add_argument("--save", default=None, help="write the per-impact samples of both engines as JSON")
@@ -423,7 +425,7 @@ def main(argv=None) -> int:
         return 0
     _, table, samples = compare(args.impacts, quick=args.quick, v_i=args.v, alpha_deg=args.alpha, F_phi=args.F_phi,
                        seed=args.seed, t_end=args.t_end, twist_damping=args.twist_damping,
-                       free_twist=args.free_twist)
+                       free_twist=args.free_twist, after_break=args.after_break)
     print(table)
     if args.save:
         import json  # noqa: PLC0415
