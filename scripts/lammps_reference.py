@@ -28,6 +28,7 @@ It prints the comparison table; ``--quick`` runs 3 impacts on a tiny bed (used b
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import os
 import sys
@@ -317,7 +318,7 @@ def _two_sample(a, b):
 
 
 def compare(n_impacts=30, *, quick=False, v_i=1.0, alpha_deg=12.0, F_phi=2e-5, seed=11, t_end=None, verbose=True,
-            twist_damping=1.0, free_twist=True, after_break="keep"):
+            twist_damping=1.0, free_twist=True, after_break="keep", d_std=None):
     """Run both engines on ``n_impacts`` impacts; returns the per-engine statistics and the table text.
 
     Both engines get the bond twist dashpot ``twist_damping`` (DEMParameters.twist_damping; LAMMPS's bond
@@ -327,7 +328,7 @@ def compare(n_impacts=30, *, quick=False, v_i=1.0, alpha_deg=12.0, F_phi=2e-5, s
     With ``free_twist`` the titanflux DEM also runs each impact without the dashpot (its default, free
     twist) so the effect of the dashpot on the DEM itself is measured in the same run (column 3).
     """
-    env = Titan()
+    env = Titan() if d_std is None else dataclasses.replace(Titan(), d_std=float(d_std) * Titan().d_mean)
     size, depth = ((6, 5), 5) if quick else ((14, 7), 8)
     bed = make_bed(env, size=size, depth=depth, seed=seed)
     params = DEMParameters(break_rule="linear_sum", twist_damping=float(twist_damping), after_break=after_break)
@@ -409,6 +410,8 @@ def main(argv=None) -> int:
                     help="skip the third run (the titanflux DEM without the twist dashpot)")
     ap.add_argument("--after-break", dest="after_break", default="keep",
                     help="the DEM's after-break rule (DEMParameters.after_break: keep = PFC, reset = as LAMMPS)")
+    ap.add_argument("--d-std", dest="d_std", type=float, default=None,
+                    help="grain-size spread as a fraction of <d> (default: the Titan preset's; 0.01: near-monodisperse)")
     ap.add_argument("--twist-check", dest="twist_check", action="store_true",
                     help="only the two-grain free-twist check (with --twist-damping 0 and with the dashpot)")
     ap.add_argument("--save", default=None, help="write the per-impact samples of both engines as JSON")
@@ -425,7 +428,7 @@ def main(argv=None) -> int:
         return 0
     _, table, samples = compare(args.impacts, quick=args.quick, v_i=args.v, alpha_deg=args.alpha, F_phi=args.F_phi,
                        seed=args.seed, t_end=args.t_end, twist_damping=args.twist_damping,
-                       free_twist=args.free_twist, after_break=args.after_break)
+                       free_twist=args.free_twist, after_break=args.after_break, d_std=args.d_std)
     print(table)
     if args.save:
         import json  # noqa: PLC0415
