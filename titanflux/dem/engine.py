@@ -360,9 +360,9 @@ class System:
             self.x, self.v, self.w, self.f, self.tq, self.rad, self.mass, self.inertia, self.active, self.Lx,
             self.Ly, self.g, p.friction, p.kstar, self.E, p.zeta_n, p.zeta_t,
             self.nb_start, self.nb_j, self.nb_hist, self.nb_bond, self.nb_kn, self.nb_gn, self.nb_gt,
-            self.b_r0, self.b_F, self.b_hist, self.b_state, self.b_kn, self.b_gn, self.b_gt, self.b_gtw, self.b_step,
-            p.rule_code, p.after_break_code, self.wall_hist, self.damp_global, 0.0 if initial else self.dt, self.step, self.ncont,
-            self.acc)
+            self.b_r0, self.b_F, self.b_hist, self.b_state, self.b_kn, self.b_gn, self.b_gt, self.b_gtw,
+            self.b_step, p.rule_code, p.after_break_code, self.wall_hist, self.damp_global,
+            0.0 if initial else self.dt, self.step, self.ncont, self.acc)
         ke, pe = kernels.kinetic_potential_energy(self.x, self.v, self.w, self.mass, self.inertia, self.active, self.g)
         self.acc[kernels.ACC_KINETIC] = ke
         self.acc[kernels.ACC_POTENTIAL] = pe
@@ -402,8 +402,8 @@ class System:
                 p.friction, p.kstar, self.E, p.zeta_n, p.zeta_t, self.x_ref, self.bp_start, self.bp_other,
                 self.bp_id, self.nb_start, self.nb_j, self.nb_hist, self.nb_bond, self.nb_kn, self.nb_gn,
                 self.nb_gt, self.old_start, self.old_j, self.old_hist, self.b_r0, self.b_F, self.b_hist,
-                self.b_state, self.b_kn, self.b_gn, self.b_gt, self.b_gtw, self.b_step, p.rule_code, p.after_break_code, self.wall_hist,
-                self.damp_global, self.ncont, self.ncont_prev, self.v_lift, self.lift_step, self.acc, e_ref,
+                self.b_state, self.b_kn, self.b_gn, self.b_gt, self.b_gtw, self.b_step, p.rule_code,
+                p.after_break_code, self.wall_hist, self.damp_global, self.ncont, self.ncont_prev, self.v_lift, self.lift_step, self.acc, e_ref,
                 e_tol, int(check_every), self.status)
             self.step += int(done)
             left -= int(done)

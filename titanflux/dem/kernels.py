@@ -129,15 +129,14 @@ def _push(cand, ncand, j):
 
 
 @njit(cache=True, nogil=True, inline="always", fastmath=_FM)
-def _candidates(i, x, rad, active, Lx, Ly, skin, head, nxt, cx, cy, cz, ncx, ncy, ncz, bp_start, bp_other, cand):
+def _candidates(i, x, rad, active, Lx, Ly, skin, head, nxt, cx, cy, cz, ncx, ncy, ncz, bp_start, bp_other, cand,
+                offx, offy):
     """Partners ``j > i`` of grain ``i`` closer than ``r_i + r_j + skin`` in the adjacent cells, plus its
     bonded partners whatever their distance, sorted (the list does not depend on the traversal order).
-    Returns ``(sorted candidates, buffer)``."""
+    ``offx``, ``offy`` are work space of 3 integers each. Returns ``(sorted candidates, buffer)``."""
     # distinct neighbour cell offsets along each axis (fewer than 3 cells: no duplicates)
     nox = min(3, ncx)
     noy = min(3, ncy)
-    offx = np.empty(3, dtype=np.int64)
-    offy = np.empty(3, dtype=np.int64)
     for q in range(nox):
         offx[q] = (cx[i] + q - 1) % ncx if ncx >= 3 else q
     for q in range(noy):
@@ -221,12 +220,14 @@ def build_neighbours(x, rad, mass, active, Lx, Ly, zcell, skin, E, zeta_n, zeta_
     m = 0
     need = 0
     cand = np.empty(64, dtype=np.int64)
+    offx = np.empty(3, dtype=np.int64)
+    offy = np.empty(3, dtype=np.int64)
     for i in range(n):
         nb_start[i] = m
         if not active[i]:
             continue
         cs, cand = _candidates(i, x, rad, active, Lx, Ly, skin, head, nxt, cx, cy, cz, ncx, ncy, ncz,
-                               bp_start, bp_other, cand)
+                               bp_start, bp_other, cand, offx, offy)
         for s in range(cs.shape[0]):
             if m >= cap:
                 need += 1

@@ -205,8 +205,6 @@ class FluxComponent:
         self._upper: list[float] = []
         self._count: list[int] = []
         self._acc = np.zeros((0, self._n_fields, self._npts))
-        self._w = np.zeros(1)
-        self._yrow = np.zeros(1, dtype=np.int64)
         self._flag_totals: dict[str, int] = {}
         self._warned = False
         self._layout: str | None = None
@@ -230,8 +228,6 @@ class FluxComponent:
         c_field = np.ones(self.shape) if c_scalar else th.field("C", self.shape)
         statics = [th.field(name, self.shape) for name in ("u_star_it", "u_star_ft")] + [c_field]
         self._statics = np.stack([v.ravel(order=self._order) for v in statics])
-        self._it_flat = self._statics[0]
-        self._ft_flat = self._statics[1]
 
     # ------------------------------------------------------------------------------------------- inputs
     def _array(self, state: Mapping, name: str) -> np.ndarray:
