@@ -103,12 +103,19 @@ def _add_totals(r2, r9, valid, qw_buf):  # pragma: no cover  (compiled)
 
 
 @numba.njit(**_OPTS)
-def _sectors(e, n, sign, count, inner, cells, n_sectors, k_buf):  # pragma: no cover  (compiled)
-    """The direction sector of every point (used only where there is flux), without data-dependent branches."""
+def _sectors(e, n, sign, count, inner, cells, n_sectors, pa_buf, k_buf):  # pragma: no cover  (compiled)
+    """The direction sector of every point (used only where there is flux), without data-dependent branches.
+
+    Two loops: the pseudo-azimuths (a division: vectorised), then the table lookup (two gathers). One fused
+    loop does not vectorise and took twice as long (scripts/bench_plugin.py breakdown). ``pa_buf`` (float64)
+    and ``k_buf`` (int64) may be two views of the same memory: each point's value is read before its sector is
+    written in its place.
+    """
     for p in range(e.shape[0]):
         pa = pseudo_azimuth_nb(sign * np.float64(e[p]), sign * np.float64(n[p]))
-        pa = pa if pa == pa else 0.0  # NaN components (no flux there): any cell will do
-        k_buf[p] = sector_from_table_nb(pa, count, inner, cells, n_sectors)
+        pa_buf[p] = pa if pa == pa else 0.0  # NaN components (no flux there): any cell will do
+    for p in range(e.shape[0]):
+        k_buf[p] = sector_from_table_nb(pa_buf[p], count, inner, cells, n_sectors)
 
 
 @numba.njit(**_OPTS)
@@ -139,13 +146,14 @@ def accumulate_step(a, e, n, u, eta, wt, it, ft, sign, count, inner, cells, work
         raise ValueError("accumulate_step: work must hold 3 x points float64")
     qw_buf = work[:npts]
     valid = work[npts : 2 * npts].view(np.uint8)[:npts]
-    k_buf = work[2 * npts : 3 * npts].view(np.int64)
+    pa_buf = work[2 * npts : 3 * npts]
+    k_buf = pa_buf.view(np.int64)  # the sectors overwrite the pseudo-azimuths point by point
     _valid_and_flux(e, n, u, eta, wt, valid, qw_buf)
     _add_weighted(a[0], a[1], e, n, valid, wt)
     _add_totals(a[2], a[9], valid, qw_buf)
     _add_regimes(a[3], a[4], a[5], a[6], a[8], u, it, ft, valid, qw_buf, wt)
     _add_one(a[7], eta, valid, wt)
-    _sectors(e, n, sign, count, inner, cells, a.shape[0] - N_ACC, k_buf)
+    _sectors(e, n, sign, count, inner, cells, a.shape[0] - N_ACC, pa_buf, k_buf)
     _add_sectors(a, k_buf, qw_buf)
 
 
