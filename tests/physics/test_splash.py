@@ -71,9 +71,19 @@ def test_default_coefficients_are_the_dem_fit_and_named_sets_selectable():
         assert S.SplashCoefficients.named(name) is coeffs
         if name != "provisional":  # a shipped DEM fit carries its file and reproduce command
             assert COEFFICIENT_FILES[name] in coeffs.source and "Reproduce:" in coeffs.source
-    # the shipped DEM fit rests on a campaign smaller than issue 10 asks: labelled provisional in its file
+    # the shipped DEM fit is labelled provisional exactly when its campaign is smaller than issue 10 asks
+    # (beds of 20 x 10 <d>, 12 <d> deep, 2 beds, 10 impacts per cell over v_i 0.1-3 m/s, two angles, three F_phi)
     dem = S.SplashCoefficients.named("dem_titan")
-    assert dem.provisional is True and "PROVISIONAL" in dem.source and dem != prov
+    assert dem != prov and ("PROVISIONAL" in dem.source) == dem.provisional
+    meta = coefficient_values("dem_titan")
+    camp = meta["campaign_command"].split()
+    def opt(name, n=1):
+        i = camp.index(name)
+        return [float(x) for x in camp[i + 1: i + 1 + n]]
+    full = (opt("--bed-size", 2) == [20.0, 10.0] and opt("--bed-depth") == [12.0] and opt("--n-beds")[0] >= 2
+            and opt("--n-impacts")[0] >= 10 and min(opt("--v", 6)) <= 0.1 and max(opt("--v", 6)) >= 3.0
+            and len(opt("--F-phi", 3)) == 3)
+    assert dem.provisional is (not full), meta["campaign_command"]
     with pytest.raises(ValueError, match="provisional"):
         S.SplashCoefficients.named("nonexistent")
     with pytest.raises(ValueError, match="provisional"):

@@ -7,6 +7,7 @@ import pytest
 
 from titanflux.cli import main
 from titanflux.environment import Earth, Thresholds, Titan, paper_titan_thresholds
+from titanflux.physics.splash import SplashCoefficients
 from titanflux.physics.thresholds import (
     ThresholdTable,
     fluid_threshold,
@@ -328,7 +329,8 @@ def test_the_presets_default_to_the_simulated_tables(env, name):
     flags, and the provisional mark of the splash coefficients."""
     t = default_threshold_table(env)
     assert env.threshold_table == name and t.name == name and t.planet == env.name
-    assert t.provisional and "PROVISIONAL" in t.source
+    # the table inherits the provisional label of the splash coefficients it was made with (the default set)
+    assert t.provisional == SplashCoefficients().provisional and ("PROVISIONAL" in t.source) == t.provisional
     assert t.command.startswith(f"titanflux thresholds simulate --planet {env.name}")
     assert t.version and t.seed and t.settings and t.u_star_it_stderr is not None and t.flag is not None
     assert np.all(t.u_star_it_stderr < 0.05 * t.u_star_it)

@@ -16,6 +16,7 @@ from titanflux.cli import main
 from titanflux.core.atomic import atomic_output
 from titanflux.environment import Titan
 from titanflux.plotting import STANDARD_FIGURES
+from titanflux.tables import default_threshold_table
 
 #: a short run: 0.01 Titan year, daily (108 steps); the netCDF steps and one figure
 SHORT = {"years": 0.01, "interval": "1d", "progress": False}
@@ -66,9 +67,11 @@ def test_run_demo_writes_outputs_with_their_commands(demo):
     assert lines[-1].startswith("demo finished in ")
     with xr.open_dataset(out / "climatology.nc") as clim:
         assert "region" in clim.dims and clim.sizes["year"] == 1  # the anti-Saturnian point is summarised
-        # the demo uses the preset's (provisional) simulated table, and its outputs say so
+        # the demo uses the preset's simulated table, and its outputs carry the table's provisional label
         assert Titan().threshold_table in clim.attrs["thresholds_source"]
-        assert clim.attrs["thresholds_provisional"] == "true" and "PROVISIONAL" in clim.attrs["thresholds_source"]
+        prov = default_threshold_table(Titan()).provisional
+        assert clim.attrs["thresholds_provisional"] == str(prov).lower()
+        assert ("PROVISIONAL" in clim.attrs["thresholds_source"]) == prov
 
 
 def test_recorded_commands_reproduce_the_outputs(demo, tmp_path):
