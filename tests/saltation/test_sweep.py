@@ -8,6 +8,7 @@ import pytest
 
 from titanflux.cli import main
 from titanflux.environment import Earth, Titan
+from titanflux.physics.splash import SplashCoefficients
 from titanflux.physics.thresholds import ThresholdTable
 from titanflux.saltation import SaltationSettings, SweepConfig, simulate_table
 from titanflux.saltation import sweep as SW
@@ -57,7 +58,9 @@ def test_old_tables_read_unchanged_and_new_columns_are_checked():
 @pytest.fixture(scope="module")
 def sweep(tmp_path_factory):
     folder = tmp_path_factory.mktemp("sweep")
-    cfg = SweepConfig(env=Titan(), settings=TINY, rel_tol=0.3, u_ratios=(1.5, 3.0), seed=3)
+    # with the provisional placeholders, so that the test sees the label carried into the table
+    settings = dataclasses.replace(TINY, coeffs=SplashCoefficients.named("provisional"))
+    cfg = SweepConfig(env=Titan(), settings=settings, rel_tol=0.3, u_ratios=(1.5, 3.0), seed=3)
     t = simulate_table(cfg, [2e-4, 3e-4], [0.01, 0.02], out=folder / "t.nc", scheduler="threads:2", progress=False,
                        name="tiny", command="test command", default_beta=0.02)
     return cfg, folder, t
@@ -67,6 +70,7 @@ def test_sweep_writes_a_table_with_provenance(sweep):
     cfg, folder, t = sweep
     r = read_threshold_table(folder / "t.nc")
     assert r.command == "test command" and r.provisional and "PROVISIONAL" in r.source
+    assert "mu = 0.13," in r.source  # the coefficient set it was made with
     assert r.default_beta == 0.02 and r.planet == "titan" and json.loads(r.settings)["n_slots"] == 64
     assert r.u_star_it.shape == (2, 2) and np.all(r.u_star_it > 0) and np.all(r.C > 0)
     assert np.all(r.u_star_ft[:, 0] == r.u_star_ft[:, 1])  # the fluid threshold does not depend on beta

@@ -35,11 +35,10 @@ lives in :mod:`titanflux.saltation.splash_step`; it builds on the public names o
 
 Coefficients mu, a, b of S3 are named sets (:data:`SPLASH_COEFFICIENT_SETS`,
 :meth:`SplashCoefficients.named`; the registry of shipped files is
-:mod:`titanflux.physics.splash_coefficients`). The default set is ``"provisional"``: the placeholders of
-physics.md 10.3, labelled provisional, because the shipped threshold tables were made with them. The fit to
-the project's bonded-particle DEM (docs/physics.md section 12) is the selectable set ``"dem_titan"``
-(``titanflux/data/splash_coefficients_titan.csv``), itself still labelled provisional in its file (a campaign
-smaller than the one the fit should rest on).
+:mod:`titanflux.physics.splash_coefficients`). The default set is ``"dem_titan"``, the fit to the
+project's bonded-particle DEM on the supplement's full-size beds (docs/physics.md section 12,
+``titanflux/data/splash_coefficients_titan.csv``); the shipped threshold tables were made with it. The earlier
+placeholders of physics.md 10.3 stay selectable as the set ``"provisional"``, labelled provisional.
 
 This module is long because the closed-form S1 chain (input checks, speeds, rebound, the two budgets, the
 correlation clipping and the one-diameter cut-off) shares its checks and size factors; splitting it would
@@ -196,8 +195,8 @@ class SplashCoefficients:
     """Coefficients mu, a, b of the mean splash speed, eq. (S3).
 
     The field defaults are the set :data:`titanflux.physics.splash_coefficients.DEFAULT_SET`, ``"dem_titan"``:
-    the fit to the project's DEM (docs/physics.md 12.4, ``titanflux/data/splash_coefficients_titan.csv``),
-    labelled provisional there because its campaign is smaller than the paper's. Registered sets are selected
+    the fit to the project's DEM on the supplement's full-size beds (docs/physics.md 12.4-12.5,
+    ``titanflux/data/splash_coefficients_titan.csv``). Registered sets are selected
     by name with :meth:`named` (:data:`SPLASH_COEFFICIENT_SETS`); ``"provisional"`` holds the earlier
     placeholders mu = 0.13 (COMSALT's alpha_ej = (1 - alpha_R)/2.5 at mean alpha_R = sqrt(0.45) [V-code
     derived]), a = 0.020 (COMSALT's ``a_splash``, Kok & Renno 2009 [V-code]) and b = 1 (the isolated-grain
@@ -206,11 +205,11 @@ class SplashCoefficients:
     Attributes
     ----------
     mu : float
-        Fraction of the impactor momentum given to the ejecta [-], >= 0 (default: the DEM fit, 0.309).
+        Fraction of the impactor momentum given to the ejecta [-], >= 0 (default: the DEM fit, 0.298).
     a : float
-        Ejecta-number coefficient [-], > 0 (default: the DEM fit, 0.076).
+        Ejecta-number coefficient [-], > 0 (default: the DEM fit, 0.074).
     b : float
-        Weight of the cohesive term [-], >= 0 (default: the DEM fit, 1.21).
+        Weight of the cohesive term [-], >= 0 (default: the DEM fit, 1.38).
     provisional : bool
         True for the placeholders and for a fit whose file says provisional (physics.md 10.3).
     source : str

@@ -37,13 +37,13 @@ PROVISIONAL = MappingProxyType({
     ),
 })
 
-#: Shipped coefficient files (set name -> file in titanflux/data). "dem_titan" is a real fit but labelled
-#: provisional in its file (a campaign smaller than issue 10 asks; docs/physics.md section 12).
+#: Shipped coefficient files (set name -> file in titanflux/data). "dem_titan" is the fit to the DEM campaign on
+#: the supplement's full-size beds (docs/physics.md 12.5); a file says whether its set is provisional.
 COEFFICIENT_FILES = MappingProxyType({"dem_titan": "splash_coefficients_titan.csv"})
 
 #: The set SplashCoefficients() uses by default: the DEM fit "dem_titan" (issue 10; docs/physics.md section 12).
-#: Its file still says provisional (a campaign smaller than issue 10 asks), and so do the threshold tables
-#: made with it (titanflux/data/thresholds_*_simulated.csv). "provisional" (the placeholders) stays selectable.
+#: The threshold tables were made with it (titanflux/data/thresholds_*_simulated.csv, whose source names it).
+#: "provisional" (the placeholders) stays selectable.
 DEFAULT_SET = "dem_titan"
 
 
