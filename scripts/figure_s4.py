@@ -95,7 +95,7 @@ def main(argv=None) -> int:
           f"rough profile {at(curves[('titan', 'rough')], 250e-6):.4f} m/s")
     print(f"   Earth at 250 um: S4 {at(c, 250e-6):.4f}, rough {at(curves[('earth', 'rough')], 250e-6):.4f} m/s")
 
-    fig, ax = plt.subplots(figsize=(6.4, 4.8))
+    fig, ax = plt.subplots(figsize=(9.0, 4.8))
     for (planet, profile), cc in curves.items():
         col = "tab:red" if planet == "earth" else "tab:blue"
         mk = "o" if profile == "s4" else "^"
@@ -117,8 +117,12 @@ def main(argv=None) -> int:
     ax.set_yscale("log")
     ax.set_xlabel("particle diameter d [mm]")
     ax.set_ylabel("impact threshold u*it [m/s]")
-    ax.set_title("Figure S4 (titanflux saltation simulator, provisional splash coefficients)", fontsize=9)
-    ax.legend(fontsize=6, loc="upper left")
+    coeffs = s.coeffs  # the splash coefficients the curves were simulated with (the package default)
+    which = ("provisional splash coefficients" if coeffs.provisional
+             else f"splash mu = {coeffs.mu:.3g}, a = {coeffs.a:.2g}, b = {coeffs.b:.3g}")
+    ax.set_title(f"Figure S4 (titanflux saltation simulator, {which})", fontsize=9)
+    ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.02, 0.5))  # outside: no marker hidden
+    fig.tight_layout()
     out = Path(args.output)
     out.mkdir(parents=True, exist_ok=True)
     with atomic_output(out / "figure_s4.png") as tmp:
