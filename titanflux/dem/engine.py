@@ -256,7 +256,7 @@ class System:
         p = self.params
         self.b_gn = 2.0 * p.zeta_n * np.sqrt(meff * self.b_kn)
         self.b_gt = 2.0 * p.zeta_t * np.sqrt(meff * self.b_kn / p.kstar)
-        r_pair = self.rad[lo] * self.rad[hi] / (self.rad[lo] + self.rad[hi]) if nb else np.zeros(0)
+        r_pair = 0.25 * dc  # r_i r_j/(r_i + r_j), exactly (power-of-two scaling)
         self.b_gtw = p.twist_damping * self.b_gt * r_pair**2
         self.b_F = strength.astype(np.float64)
         self.b_hist = hist.copy()

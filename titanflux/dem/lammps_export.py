@@ -96,7 +96,7 @@ def lammps_setup(x, rad, rho_p, box, *, E, g, params: DEMParameters, dt, v=None,
     if nbonds:
         dc = 4.0 * rad[bi] * rad[bj] / (rad[bi] + rad[bj])
         meff = mass[bi] * mass[bj] / (mass[bi] + mass[bj])
-        rpair = rad[bi] * rad[bj] / (rad[bi] + rad[bj])
+        rpair = 0.25 * dc  # r_i r_j/(r_i + r_j), exactly (power-of-two scaling)
         btype, _ = _bins(dc, n_bond_types)
         nbt = int(btype.max())
         strength = np.broadcast_to(np.asarray(bond_strength, dtype=float), (nbonds,))

@@ -103,14 +103,11 @@ __all__ = [
 # flag bits this kernel sets (the one flag table is titanflux.core.flags); module constants, so numba
 # compiles them in
 _BIT_OVERFLOW = KERNEL_FLAG_BITS["overflow"]
-_FLOAT32_MAX = FLOAT32_MAX
-_FLOAT64_MAX = FLOAT64_MAX
 
 _ALPHA_EXP_MAX = 700.0  # exp(700) ~ 1e304: alpha exponent clip, avoids overflow (physics.md 10.7)
 # |x_ft|, |x_it| are clipped here: x^2 and (x_ft - x_it)(x_ft + x_it) stay finite (no inf - inf = NaN for
 # u* -> 0); erfc is exactly 0 or 2 long before, and the clip cannot change eta_q unless the factor
-# ln(z_s/z0)/(kappa sqrt(2) f sigma-ratio) exceeds 1e150.
-_X_CLIP = X_CLIP
+# ln(z_s/z0)/(kappa sqrt(2) f sigma-ratio) exceeds 1e150 (X_CLIP, shared with the staged kernel).
 
 
 def _log_ratio(kappa: float, z_s: float, z0: float) -> float:
@@ -195,8 +192,8 @@ def intermittency_reference(
         sigma_over_u = f_omega * np.cbrt(stab)  # sigma_u~ / u*
         # x = (u_x - <u>)/(sqrt(2) sigma) with u_x = u*_x lr and <u> = u* lr  (S18, S20, S21)
         denom = np.sqrt(2.0) * sigma_over_u * u
-        x_ft = np.clip((ft - u) * lr / denom, -_X_CLIP, _X_CLIP)
-        x_it = np.clip((it - u) * lr / denom, -_X_CLIP, _X_CLIP)
+        x_ft = np.clip((ft - u) * lr / denom, -X_CLIP, X_CLIP)
+        x_it = np.clip((it - u) * lr / denom, -X_CLIP, X_CLIP)
         erfc_ft = _erfc(x_ft)
         erfc_it = _erfc(x_it)
         expo = np.minimum((x_ft - x_it) * (x_ft + x_it), _ALPHA_EXP_MAX)  # S19 exponent
@@ -286,8 +283,8 @@ def _point(u, il, zi, it, ft, c0, qfac, use_zi, low):
         stab = min(12.0 - 0.5 * zi * il, 1e300)
     k = c0 * inv_cbrt(stab)  # (u_x - <u>)/(sqrt(2) sigma) = (u*_x/u* - 1) k   (S18, S20-S22)
     ru = 1.0 / u
-    x_ft = min(max((ft * ru - 1.0) * k, -_X_CLIP), _X_CLIP)
-    x_it = min(max((it * ru - 1.0) * k, -_X_CLIP), _X_CLIP)
+    x_ft = min(max((ft * ru - 1.0) * k, -X_CLIP), X_CLIP)
+    x_it = min(max((it * ru - 1.0) * k, -X_CLIP), X_CLIP)
     dd = (x_ft - x_it) * (x_ft + x_it)  # S19 exponent x_ft^2 - x_it^2
     pos = dd >= 0.0
     m2 = x_it * x_it if pos else x_ft * x_ft  # min(x_ft^2, x_it^2)
@@ -324,7 +321,7 @@ def _point(u, il, zi, it, ft, c0, qfac, use_zi, low):
         eta = 0.0
     q = eta * qfac * (u * u - it * it) * (u + it) if u > it else 0.0  # eq. (6)
     # finite inputs whose flux does not fit the output type (float32: u* > ~5e12 m/s): flagged, never inf
-    if flag == 0 and not (q <= (_FLOAT32_MAX if low else _FLOAT64_MAX)):
+    if flag == 0 and not (q <= (FLOAT32_MAX if low else FLOAT64_MAX)):
         flag |= _BIT_OVERFLOW
     if flag != 0:
         eta = np.nan

@@ -208,7 +208,6 @@ class FluxComponent:
         self._flag_totals: dict[str, int] = {}
         self._warned = False
         self._layout: str | None = None
-        self._order = "C"
         self._scratch = step_scratch(self._npts)
 
     def _set_layout(self, layout: str) -> None:
@@ -220,14 +219,13 @@ class FluxComponent:
         number, as the offline block function does).
         """
         self._layout = layout
-        self._order = "C" if layout == "C" else "F"
         th = self.thresholds
         c_scalar = isinstance(th.C, float) or np.size(th.C) == 1
         c_value = float(np.asarray(th.C).reshape(-1)[0]) if c_scalar else 1.0
         self._c0, self._qfac = kernel_constants(C=c_value, **self._params)
         c_field = np.ones(self.shape) if c_scalar else th.field("C", self.shape)
         statics = [th.field(name, self.shape) for name in ("u_star_it", "u_star_ft")] + [c_field]
-        self._statics = np.stack([v.ravel(order=self._order) for v in statics])
+        self._statics = np.stack([v.ravel(order=layout) for v in statics])
 
     # ------------------------------------------------------------------------------------------- inputs
     def _array(self, state: Mapping, name: str) -> np.ndarray:
@@ -380,7 +378,7 @@ class FluxComponent:
 
     def _outputs(self, dtype, out) -> list[np.ndarray]:
         """The five output arrays: new ones, or those of ``out`` (checked before anything is accumulated)."""
-        shape, order = self.shape, self._order
+        shape, order = self.shape, self._layout
         if out is None:
             return [np.empty(shape, dtype, order), np.empty(shape, dtype, order), np.empty(shape, dtype, order),
                     np.empty(shape, dtype, order), np.empty(shape, _U8, order)]  # fmt: skip
