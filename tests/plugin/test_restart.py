@@ -79,3 +79,14 @@ def test_restore_refuses_what_is_not_a_checkpoint(tmp_path):
     (tmp_path / "junk.nc").write_text("not netcdf")
     with pytest.raises(ValueError, match="not a readable netCDF"):
         FluxComponent.restore(tmp_path / "junk.nc")
+
+
+def test_restore_refuses_an_unknown_memory_layout(tmp_path):
+    comp = FluxComponent(np.linspace(-80, 80, 4), np.linspace(0, 315, 8))
+    comp.checkpoint(tmp_path / "ok.nc")
+    with xr.open_dataset(tmp_path / "ok.nc") as ds:
+        bad = ds.load()
+    bad.attrs["layout"] = "X"
+    bad.to_netcdf(tmp_path / "bad.nc")
+    with pytest.raises(ValueError, match="memory layout 'X'"):
+        FluxComponent.restore(tmp_path / "bad.nc")

@@ -134,6 +134,8 @@ def read_checkpoint(cls, path: str | os.PathLike):
     comp._flag_totals = {k: int(v) for k, v in json.loads(attrs["flag_counts"]).items()}
     comp._warned = bool(attrs["flags_warned"])
     layout = str(attrs["layout"])
+    if layout not in ("", "C", "F"):
+        raise ValueError(f"checkpoint {str(path)!r} has memory layout {layout!r}; expected 'C', 'F' or '' (no step yet)")
     if layout:
         comp._set_layout(layout)
     years = data["year"].astype(np.int64)
