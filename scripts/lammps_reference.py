@@ -87,7 +87,7 @@ def run_lammps(bed, state, params, dt, t_end, every, bond_every=20):
     at the break, extrapolated linearly from its last two samples to where ``T/F + S/F = 1`` (the DEM's
     rule; a sampled estimate, checked against ``bond_every = 1`` in docs/physics.md section 12).
     """
-    from lammps import LMP_STYLE_LOCAL, LMP_TYPE_ARRAY, lammps  # noqa: PLC0415
+    from lammps import LMP_STYLE_LOCAL, LMP_TYPE_ARRAY  # noqa: PLC0415
 
     x, rad, v, bonds, strength = state
     env = bed.env
@@ -103,15 +103,7 @@ def run_lammps(bed, state, params, dt, t_end, every, bond_every=20):
     prev_t = np.zeros(len(key))
     prev_s = np.zeros(len(key))
     with tempfile.TemporaryDirectory() as tmp:
-        path = os.path.join(tmp, "bed.data")
-        with open(path, "w") as fh:
-            fh.write(setup.data)
-        lmp = lammps(cmdargs=["-log", "none", "-screen", "none", "-nocite"])
-        for c in setup.header:
-            lmp.command(c)
-        lmp.command(f"read_data {path} extra/special/per/atom 30 extra/bond/per/atom 0")
-        for c in setup.commands:
-            lmp.command(c)
+        lmp = _start_lammps(setup, setup.data, tmp)
         lmp.command("compute bl all bond/local dist b1 b5 b6 b7")
         lmp.command("compute bp all property/local batom1 batom2")
         lmp.command("thermo 1000000")
@@ -168,6 +160,24 @@ def run_lammps(bed, state, params, dt, t_end, every, bond_every=20):
     return snaps, (n_t, int(gone.size) - n_t)
 
 
+def _start_lammps(setup, data, tmp, skip=()):
+    """A LAMMPS instance with ``setup``'s header, the data file text ``data`` (written in the folder ``tmp``) and
+    ``setup``'s commands, less those starting with a prefix in ``skip``."""
+    from lammps import lammps  # noqa: PLC0415
+
+    path = os.path.join(tmp, "bed.data")
+    with open(path, "w") as fh:
+        fh.write(data)
+    lmp = lammps(cmdargs=["-log", "none", "-screen", "none", "-nocite"])
+    for c in setup.header:
+        lmp.command(c)
+    lmp.command(f"read_data {path} extra/special/per/atom 30 extra/bond/per/atom 0")
+    for c in setup.commands:
+        if not c.startswith(tuple(skip)):
+            lmp.command(c)
+    return lmp
+
+
 def twist_check(twist_damping=0.0, n_steps=4000, every=500, verbose=True):
     """Two bonded grains, one spinning about the bond axis at 2000 rad/s, the other sliding slowly across it.
 
@@ -177,8 +187,6 @@ def twist_check(twist_damping=0.0, n_steps=4000, every=500, verbose=True):
     engines they agree to 1e-6 d.
     Returns the largest relative difference of the pair separation over the run.
     """
-    from lammps import lammps  # noqa: PLC0415
-
     R, rho, E = 1e-4, 1000.0, 1e8
     params = DEMParameters(break_rule="linear_sum", twist_damping=float(twist_damping))
     box = (20 * R, 20 * R)
@@ -202,16 +210,7 @@ def twist_check(twist_damping=0.0, n_steps=4000, every=500, verbose=True):
     worst = 0.0
     angle = 0.0
     with tempfile.TemporaryDirectory() as tmp:
-        path = os.path.join(tmp, "pair.data")
-        with open(path, "w") as fh:
-            fh.write("\n".join(lines))
-        lmp = lammps(cmdargs=["-log", "none", "-screen", "none", "-nocite"])
-        for c in setup.header:
-            lmp.command(c)
-        lmp.command(f"read_data {path} extra/special/per/atom 30 extra/bond/per/atom 0")
-        for c in setup.commands:
-            if not c.startswith("fix grav"):
-                lmp.command(c)
+        lmp = _start_lammps(setup, "\n".join(lines), tmp, skip=("fix grav",))
         lmp.command("run 0")
         for k in range(every, n_steps + 1, every):
             w_before = dem.w[:, 0].copy()
