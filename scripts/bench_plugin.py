@@ -14,7 +14,7 @@ Prints, measured side by side in one run (timings on a shared machine are noisy;
   (:func:`titanflux.physics.accumulate.accumulate_step`), the whole compiled call
   (:func:`titanflux.physics.step_kernel.step_points`) and the Python around it;
 * a second, realistic case, labelled as such: 24 hourly steps of the synthetic TAM-like Titan fields
-  (:func:`titanflux.synthetic.tam_like_dataset`, about two thirds of the points below the impact threshold),
+  (:func:`titanflux.synthetic.tam_like_dataset`, most points below the impact threshold: the share is printed),
   float64, stability given as 1/L (from b*).
 
 Timings are the median of repeated blocks; the breakdown uses the minimum (the least disturbed block), so its
@@ -107,7 +107,8 @@ print(json.dumps(res))
 """
 
 
-def _median_us(func, n: int, blocks: int = 7) -> float:
+def _block_us(func, n: int, blocks: int) -> np.ndarray:
+    """Time per call [us] in each of ``blocks`` blocks of ``n`` calls, after one warm-up call."""
     func()
     per = []
     for _ in range(blocks):
@@ -115,7 +116,11 @@ def _median_us(func, n: int, blocks: int = 7) -> float:
         for _ in range(n):
             func()
         per.append((time.perf_counter() - t) / n * 1e6)
-    return float(np.median(per))
+    return np.asarray(per)
+
+
+def _median_us(func, n: int, blocks: int = 7) -> float:
+    return float(np.median(_block_us(func, n, blocks)))
 
 
 def python_timings(n: int) -> dict[str, float]:
@@ -145,14 +150,7 @@ def python_timings(n: int) -> dict[str, float]:
 
 
 def _min_us(func, n: int, blocks: int = 15) -> float:
-    func()
-    best = np.inf
-    for _ in range(blocks):
-        t = time.perf_counter()
-        for _ in range(n):
-            func()
-        best = min(best, (time.perf_counter() - t) / n * 1e6)
-    return float(best)
+    return float(np.min(_block_us(func, n, blocks)))
 
 
 def breakdown(n: int) -> dict[str, float]:
@@ -206,6 +204,7 @@ def breakdown(n: int) -> dict[str, float]:
                                                          statics[1], 1.0, *comp._table, awork), n),  # fmt: skip
         "step_points_us": _min_us(lambda: step_points(*sargs), n),
         "step_us": _min_us(lambda: comp.step(st, 600.0), n),
+        "above_impact": float(np.mean(flat["u_star"] > statics[0])),
     }
 
 
@@ -294,7 +293,8 @@ def main() -> None:
             print(f"  ratio Fortran / bare kernel   : {f / py['kernel_us']:9.2f}")
     b = breakdown(max(a.steps // 10, 20))
     per = 1e3 / (NLAT * NLON)
-    print("where a step's time goes (minimum of blocks, ns per grid point; all points valid, 93 % above u*it):")
+    print(f"where a step's time goes (minimum of blocks, ns per grid point; all points valid, "
+          f"{100 * b['above_impact']:.0f} % above u*it):")
     print(f"  staged kernel eta_q + Q       : {b['kernel_us'] * per:9.1f} ns/pt  ({b['kernel_us']:.1f} us)")
     print(f"  second pass (direction, flags): {b['finish_us'] * per:9.1f} ns/pt  ({b['finish_us']:.1f} us)")
     print(f"  accumulation (one step)       : {b['accumulate_us'] * per:9.1f} ns/pt  ({b['accumulate_us']:.1f} us)")
